@@ -1,0 +1,215 @@
+"""One error tree for nrftc.
+
+Every error the toolkit raises on purpose derives from :class:`NrftcError` and
+mixes in the matching builtin, so ``except ValueError`` keeps working for
+callers that do not know nrftc. Each subclass keeps the bad value and, where
+there is a finite set of valid alternatives, those alternatives, so the
+message can name both. Messages are one line: the CLI prints them as they are.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+
+class NrftcError(Exception):
+    """Base class of every error nrftc raises on purpose."""
+
+
+def closest(name: str, candidates: Iterable[str], n: int = 1) -> list[str]:
+    """Return up to ``n`` candidates most similar to ``name`` (may be empty).
+
+    A candidate that contains the name, or is contained in it, ranks first
+    (``ee_link`` -> ``ee``); otherwise difflib's similarity ratio decides.
+    """
+    key = str(name).lower()
+    scored = []
+    for c in dict.fromkeys(candidates):
+        lc = str(c).lower()
+        ratio = difflib.SequenceMatcher(None, key, lc).ratio()
+        contained = bool(lc) and bool(key) and (lc in key or key in lc)
+        if contained or ratio >= 0.5:
+            scored.append((contained, ratio, c))
+    scored.sort(key=lambda t: (t[0], t[1]), reverse=True)
+    return [c for _, _, c in scored[:n]]
+
+
+def _suggest(name: str, candidates: Sequence[str]) -> str:
+    best = closest(name, candidates)
+    return f" (did you mean {best[0]!r}?)" if best else ""
+
+
+class URDFError(NrftcError, ValueError):
+    """A URDF file that cannot be turned into a valid fixed-base arm model.
+
+    Attributes:
+        path: the file at fault (or the robot name).
+        fault: what is wrong, in one line.
+    """
+
+    def __init__(self, path: str, fault: str):
+        self.path = str(path)
+        self.fault = fault
+        super().__init__(f"{self.path}: {fault}")
+
+
+class RobotNotFound(NrftcError, FileNotFoundError):
+    """Neither a readable file nor a robot shipped by example-robot-data."""
+
+    def __init__(self, name: str, known: Sequence[str]):
+        self.name = str(name)
+        self.known = list(known)
+        super().__init__(
+            f"{self.name}: no such file and not a shipped robot{_suggest(self.name, self.known)}; "
+            f"shipped robots: {', '.join(self.known)}"
+        )
+
+
+class FrameNotFound(NrftcError, KeyError):
+    """An end-effector frame name that the model does not have."""
+
+    def __init__(self, name: str, frames: Sequence[str], source: str = ""):
+        self.name = str(name)
+        self.frames = list(frames)
+        where = f"{source}: " if source else ""
+        self.message = (
+            f"{where}unknown frame {self.name!r}{_suggest(self.name, self.frames)}; "
+            f"frames: {', '.join(self.frames)}"
+        )
+        super().__init__(self.message)
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return self.message
+
+
+class JointNotFound(NrftcError, KeyError):
+    """A joint name (e.g. to lock) that the model does not have."""
+
+    def __init__(self, name: str, joints: Sequence[str], source: str = ""):
+        self.name = str(name)
+        self.joints = list(joints)
+        where = f"{source}: " if source else ""
+        self.message = (
+            f"{where}unknown joint {self.name!r}{_suggest(self.name, self.joints)}; "
+            f"joints: {', '.join(self.joints)}"
+        )
+        super().__init__(self.message)
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class TaskError(NrftcError, ValueError):
+    """A task specification that is not one of the known forms."""
+
+
+class ConfigError(NrftcError, ValueError):
+    """A bad value in an experiment config or a controller/model spec.
+
+    Attributes:
+        path: key path of the bad value, e.g. ``controllers[1].params.gamma``.
+        value: the bad value as given.
+        expected: what would be valid, in words.
+        source: the file the value came from ("" if none).
+    """
+
+    def __init__(self, path: str, value: Any, expected: str, source: str = ""):
+        self.path = path
+        self.value = value
+        self.expected = expected
+        self.source = source
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{path} = {value!r}: {expected}")
+
+    def with_source(self, source: str) -> ConfigError:
+        """Return a copy that also names the file the value came from."""
+        return ConfigError(self.path, self.value, self.expected, source)
+
+
+class UnknownName(ConfigError, KeyError):
+    """A registry name (surface, robust term, law, model...) that is not registered."""
+
+    def __init__(self, path: str, value: Any, kind: str, known: Sequence[str], source: str = ""):
+        self.kind = kind
+        self.known = list(known)
+        super().__init__(
+            path,
+            value,
+            f"unknown {kind}{_suggest(str(value), self.known)}; known: {', '.join(self.known)}",
+            source,
+        )
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+    def with_source(self, source: str) -> UnknownName:
+        return UnknownName(self.path, self.value, self.kind, self.known, source)
+
+
+class ParameterError(ConfigError):
+    """A controller parameter that breaks one of the paper's rules (e.g. 1 < gamma/iota < 2)."""
+
+
+class SingularityError(NrftcError, ArithmeticError):
+    """A control law that would need an unbounded value (e.g. FTSMC's |e|^(alpha2/beta2-1) at e=0).
+
+    Attributes:
+        detail: what became singular and where.
+    """
+
+    def __init__(self, detail: str):
+        self.detail = detail
+        super().__init__(detail)
+
+
+class SimulationError(NrftcError, RuntimeError):
+    """A run that had to stop (divergence, a singular law) at a known time.
+
+    Attributes:
+        t: simulated time [s] at which the run stopped.
+        controller: name of the controller that was running.
+        reason: what happened.
+    """
+
+    def __init__(self, controller: str, t: float, reason: str):
+        self.controller = controller
+        self.t = float(t)
+        self.reason = reason
+        super().__init__(f"{controller}: stopped at t = {self.t:.4f} s: {reason}")
+
+
+def check_keys(mapping: Any, allowed: Iterable[str], path: str, required: Iterable[str] = ()) -> dict:
+    """Check that ``mapping`` is a dict with only ``allowed`` keys and all ``required`` ones.
+
+    Args:
+        mapping: the value to check.
+        allowed: the valid key names.
+        path: key path of ``mapping`` for messages ("" for the top level).
+        required: keys that must be present.
+
+    Returns:
+        ``mapping`` itself (a dict).
+
+    Raises:
+        ConfigError: not a mapping, an unknown key (with the closest valid one), or a missing key.
+    """
+    allowed = list(allowed)
+    if mapping is None:
+        mapping = {}
+    if not isinstance(mapping, dict):
+        raise ConfigError(path or "<top>", mapping, "expected a mapping of key: value")
+    for key in mapping:
+        if key not in allowed:
+            sub = f"{path}.{key}" if path else str(key)
+            raise ConfigError(
+                sub,
+                mapping[key],
+                f"unknown key{_suggest(str(key), allowed)}; valid keys: {', '.join(allowed)}",
+            )
+    for key in required:
+        if key not in mapping:
+            sub = f"{path}.{key}" if path else str(key)
+            raise ConfigError(sub, None, "required key is missing")
+    return mapping

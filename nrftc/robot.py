@@ -1,0 +1,268 @@
+"""The :class:`Robot`: a loaded arm, its end-effector frame, task, gravity and limits."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import task_dynamics as _td
+from .exceptions import FrameNotFound, NrftcError, TaskError
+from .task_dynamics import Task, TaskDynamics, parse_task
+from .urdf_loader import LoadedModel, load_models
+
+
+class IKError(NrftcError, ValueError):
+    """Inverse kinematics did not reach the requested start pose."""
+
+
+def frame_id(model: pin.Model, name: str, source: str = "") -> int:
+    """Index of the frame called ``name``; a body frame wins when a joint frame shares the name.
+
+    Raises:
+        FrameNotFound: no such frame (with the closest name and the list of frames).
+    """
+    matches = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not matches:
+        names = list(dict.fromkeys(f.name for f in model.frames[1:]))
+        raise FrameNotFound(name, names, source=source)
+    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or matches)[0]
+
+
+class Robot:
+    """A fixed-base arm ready for operational-space control.
+
+    Attributes:
+        model: the ``pin.Model`` (locked joints removed), gravity set.
+        data: a ``pin.Data`` for it (scratch space; not thread-safe).
+        visual_model: the visual ``pin.GeometryModel``.
+        name: robot name.
+        urdf_path: the URDF file.
+        ee_frame: end-effector frame name; ``ee_frame_id`` its index.
+        task: the :class:`~nrftc.task_dynamics.Task`.
+        sigma_threshold, damping: singularity regularization settings (see task_dynamics).
+        q_lower, q_upper: joint position limits (nq,) [rad or m] (+-inf where none).
+        effort_limit: joint torque limits (nv,) [N m or N] (inf where none).
+        locked: locked joints and their positions.
+        missing_meshes: visual meshes that were not found.
+    """
+
+    def __init__(
+        self,
+        loaded: LoadedModel,
+        ee_frame: str,
+        task: Any = "position",
+        gravity: Sequence[float] | None = None,
+        sigma_threshold: float = 1e-2,
+        damping: float = 0.1,
+    ):
+        self._loaded = loaded
+        self.model: pin.Model = loaded.model
+        self.visual_model: pin.GeometryModel = loaded.visual_model
+        self.name = loaded.name
+        self.urdf_path: Path = loaded.path
+        self.locked = dict(loaded.locked)
+        self.missing_meshes = list(loaded.missing_meshes)
+        self.ee_frame = ee_frame
+        self.ee_frame_id = frame_id(self.model, ee_frame, source=str(loaded.path))
+        self.task: Task = parse_task(task)
+        if self.task.m > self.model.nv:
+            raise TaskError(
+                f"{loaded.path}: task {list(self.task.axes)} has {self.task.m} axes but the arm has only "
+                f"{self.model.nv} joints; choose a task with at most {self.model.nv} axes"
+            )
+        if gravity is not None:
+            g = np.asarray(gravity, dtype=float)
+            if g.shape != (3,) or not np.all(np.isfinite(g)):
+                raise TaskError(f"gravity {gravity!r}: expected 3 finite numbers [m/s^2]")
+            self.model.gravity.linear = g
+        self.gravity = self.model.gravity.linear.copy()
+        self.sigma_threshold = float(sigma_threshold)
+        self.damping = float(damping)
+        self.data = self.model.createData()
+        self.q_lower = self.model.lowerPositionLimit.copy()
+        self.q_upper = self.model.upperPositionLimit.copy()
+        eff = self.model.effortLimit.copy()
+        self.effort_limit = np.where(eff > 0, eff, np.inf)
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def nq(self) -> int:
+        """Number of configuration coordinates."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of joint velocities (degrees of freedom)."""
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the (unlocked) joints, in order."""
+        return list(self.model.names[1:])
+
+    @property
+    def is_redundant(self) -> bool:
+        """True if the arm has more joints than task axes."""
+        return self.model.nv > self.task.m
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (nq,)."""
+        return pin.neutral(self.model)
+
+    def copy_model(self) -> pin.Model:
+        """An independent copy of the model (for a plant that differs from the controller's)."""
+        return self.model.copy()
+
+    # --------------------------------------------------------------- kinematics
+    def placement(self, q: np.ndarray) -> pin.SE3:
+        """World placement of the end-effector frame at q."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.ee_frame_id].copy()
+
+    def task_coordinates(self, q: np.ndarray) -> np.ndarray | pin.SE3:
+        """Task coordinates x at q: a vector (m,) [m], or a ``pin.SE3`` for rotational tasks."""
+        return self.task.coordinates(self.placement(q))
+
+    def jacobian6(self, q: np.ndarray) -> np.ndarray:
+        """Full 6-row ``LOCAL_WORLD_ALIGNED`` end-effector Jacobian (6, nv)."""
+        return pin.computeFrameJacobian(self.model, self.data, q, self.ee_frame_id, _td.LWA)
+
+    def task_dynamics(self, q: np.ndarray, v: np.ndarray, *, with_cx: bool = True) -> TaskDynamics:
+        """Operational-space terms at (q, v): ``x, xdot, J, Jdot_v, Dx, Cx, Gx`` and more.
+
+        Args:
+            q: configuration (nq,).
+            v: joint velocity (nv,).
+            with_cx: also compute the Cx matrix (slower).
+
+        Returns:
+            A frozen :class:`~nrftc.task_dynamics.TaskDynamics` (see its docstring).
+        """
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        return _td.compute(
+            self.model,
+            self.data,
+            self.ee_frame_id,
+            self.task,
+            q,
+            v,
+            sigma_threshold=self.sigma_threshold,
+            damping=self.damping,
+            with_cx=with_cx,
+        )
+
+    def ik(
+        self,
+        target: np.ndarray | pin.SE3,
+        q_seed: np.ndarray | None = None,
+        *,
+        elbow: int | None = None,
+        elbow_joint: str | None = None,
+        tol: float = 1e-10,
+        max_iter: int = 500,
+    ) -> np.ndarray:
+        """Solve the task-space position (or pose) by damped least squares.
+
+        Args:
+            target: desired task coordinates (m,) [m], or a ``pin.SE3`` for rotational tasks.
+            q_seed: start configuration (nq,); the neutral one by default.
+            elbow: +1 or -1: require this sign of ``elbow_joint`` (default: the second joint),
+                seeding it at +-0.5 rad if no seed is given.
+            elbow_joint: the joint whose sign ``elbow`` fixes.
+            tol: stop when the error norm is below this [m, rad].
+            max_iter: iteration limit.
+
+        Returns:
+            A configuration q (nq,) within the joint limits.
+
+        Raises:
+            IKError: not reached (unreachable target or limits), naming the residual.
+        """
+        q = self.neutral() if q_seed is None else np.array(q_seed, dtype=float)
+        if q.shape != (self.nq,):
+            raise IKError(f"q_seed must have {self.nq} entries, got {q.shape}")
+        ej = None
+        if elbow is not None:
+            name = elbow_joint or (self.joint_names[1] if self.nv > 1 else self.joint_names[0])
+            if not self.model.existJointName(name):
+                raise IKError(f"elbow joint {name!r} is not a joint of {self.name}: {self.joint_names}")
+            ej = self.model.joints[self.model.getJointId(name)].idx_q
+            if q_seed is None:
+                q[ej] = 0.5 * np.sign(elbow)
+        lo = np.where(np.isfinite(self.q_lower), self.q_lower, -np.inf)
+        hi = np.where(np.isfinite(self.q_upper), self.q_upper, np.inf)
+        err_norm = np.inf
+        lam = 1e-4
+        for _ in range(max_iter):
+            pl = self.placement(q)
+            e = self.task.error(self.task.coordinates(pl), target)
+            err_norm = float(np.linalg.norm(e))
+            if err_norm < tol:
+                break
+            J = self.jacobian6(q)[self.task.rows]
+            dq = -J.T @ np.linalg.solve(J @ J.T + lam * np.eye(self.task.m), e)
+            step = np.linalg.norm(dq)
+            if step > 0.5:
+                dq *= 0.5 / step
+            q = pin.integrate(self.model, q, dq)
+            if self.nq == self.nv:
+                q = np.clip(q, lo, hi)
+        if err_norm > max(tol, 1e-8) * 100:
+            raise IKError(
+                f"{self.name}: inverse kinematics did not reach the target (residual {err_norm:.3g}); "
+                "is it within reach and the joint limits?"
+            )
+        if ej is not None and np.sign(q[ej]) != np.sign(elbow):
+            raise IKError(f"{self.name}: no IK solution with the requested elbow sign {elbow:+d}")
+        return q
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self.ee_frame!r}, "
+            f"task={list(self.task.axes)})"
+        )
+
+
+def load_robot(
+    urdf: str | os.PathLike,
+    ee_frame: str | None = None,
+    task: Any = "position",
+    gravity: Sequence[float] | None = None,
+    locked_joints: Sequence[str] | dict[str, float] | None = None,
+    package_dirs: Sequence[str | os.PathLike] | None = None,
+    *,
+    sigma_threshold: float = 1e-2,
+    damping: float = 0.1,
+) -> Robot:
+    """Load an arm from a URDF file or a robot shipped by example-robot-data.
+
+    Args:
+        urdf: a file path, or a shipped robot name (``nrftc list`` shows them: ``ur5``, ``panda``...).
+        ee_frame: end-effector frame; a shipped robot's default if omitted.
+        task: ``"xy"``, ``"position"``, ``"pose"`` or a list of axes (see :mod:`nrftc.task_dynamics`).
+        gravity: gravity vector (3,) [m/s^2]; Pinocchio's (0, 0, -9.81) if omitted.
+        locked_joints: joints to lock (names, or name -> position); a shipped robot's default
+            (its fingers) if omitted.
+        package_dirs: extra folders for ``package://`` mesh URIs.
+        sigma_threshold: smallest singular value of J below which the task inverse is damped.
+        damping: relative damping at the singularity (dimensionless).
+
+    Raises:
+        URDFError, RobotNotFound, FrameNotFound, JointNotFound, TaskError: bad input, one line each.
+    """
+    loaded = load_models(
+        urdf, locked_joints=locked_joints, package_dirs=list(package_dirs) if package_dirs else None
+    )
+    if ee_frame is None:
+        if loaded.shipped is None:
+            frames = [f.name for f in loaded.model.frames][1:]
+            raise FrameNotFound("<none given>", frames, source=str(loaded.path))
+        ee_frame = loaded.shipped.ee_frame
+    return Robot(loaded, ee_frame, task, gravity, sigma_threshold=sigma_threshold, damping=damping)

@@ -1,0 +1,326 @@
+r"""Task selection and the operational-space (task-space) dynamics of the paper's eq. (5).
+
+Conventions (used everywhere in nrftc):
+
+* Jacobians are Pinocchio frame Jacobians in ``LOCAL_WORLD_ALIGNED``: the
+  frame's origin velocity and angular velocity, both expressed in the world
+  axes. Row order of the 6-D twist: ``[vx, vy, vz, wx, wy, wz]``, named
+  ``x, y, z, rx, ry, rz``.
+* A task selects rows of that twist. ``"xy"`` = ``[x, y]`` (planar position),
+  ``"position"`` = ``[x, y, z]``, ``"pose"`` = all six, or a list such as
+  ``["x", "y", "rz"]``. ``J`` = the selected rows, ``xdot = J v``.
+* Position-type tasks (translational axes only): ``x`` is the vector of the
+  chosen world coordinates of the frame origin and the error is
+  ``e = x - x_d``.
+* Tasks with a rotational axis: ``x`` is the frame's placement (``pin.SE3``),
+  the 6-D error is ``[p - p_d, log3(R R_d^T)]`` (the rotation vector of the
+  world-frame rotation error, no Euler angles, no quaternion sign issue) and
+  ``e`` is its selected rows. Its rate is taken as the twist difference
+  ``edot = xdot - xd_dot`` (the first-order rate of ``log3(R R_d^T)``; exact
+  when the error is zero).
+
+Task-space terms (paper, after eq. 6), with ``D`` the joint inertia (CRBA),
+``C`` the Coriolis matrix, ``G`` the generalized gravity:
+
+Square, non-singular ``J``::
+
+    Dx = J^-T D J^-1,   Cx = J^-T (C - D J^-1 Jdot) J^-1,   Gx = J^-T G
+
+General (redundant) ``J``::
+
+    Dx = (J D^-1 J^T)^-1,   Jbar = D^-1 J^T Dx,
+    Cx = Jbar^T C Jbar - Dx Jdot Jbar,   Gx = Jbar^T G
+
+which equal the square forms when ``J`` is invertible. The joint torque
+``tau = J^T Fx + (I - J^T Jbar^T) tau_0`` realises the task force ``Fx``
+while ``tau_0`` acts only in the null space.
+
+Near a singularity (smallest singular value of ``J`` below
+``sigma_threshold``) the inverse is damped:
+``Dx = (J D^-1 J^T + eps I)^-1`` with
+``eps = mu^2 (1 - (sigma/sigma_threshold)^2) tr(J D^-1 J^T)/m``, which is
+zero at the threshold (continuous) and bounds ``Dx`` at the singularity. The
+record is flagged ``regularized`` and never holds NaN or inf.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import lapack
+
+from .exceptions import TaskError
+
+AXES = ("x", "y", "z", "rx", "ry", "rz")
+_NAMED_TASKS = {"xy": ("x", "y"), "position": ("x", "y", "z"), "pose": AXES}
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class Task:
+    """Which task-space coordinates the controller acts on.
+
+    Attributes:
+        name: ``"xy"``, ``"position"``, ``"pose"`` or ``"custom"``.
+        axes: the selected axis names, in order, from ``x, y, z, rx, ry, rz``.
+        rows: their row indices in the 6-D ``LOCAL_WORLD_ALIGNED`` twist, shape (m,).
+        rotational: True if any axis is rotational (then ``x`` is a ``pin.SE3``).
+    """
+
+    name: str
+    axes: tuple[str, ...]
+    rows: np.ndarray
+    rotational: bool
+
+    @property
+    def m(self) -> int:
+        """Task dimension m."""
+        return len(self.axes)
+
+    @property
+    def translational_rows(self) -> np.ndarray:
+        """Indices (into the task vector) of the translational axes, shape (k,)."""
+        return np.array([i for i, a in enumerate(self.axes) if not a.startswith("r")], dtype=int)
+
+    def coordinates(self, placement: pin.SE3) -> np.ndarray | pin.SE3:
+        """Task coordinates of a frame placement: a vector (m,) [m], or the placement itself.
+
+        Args:
+            placement: the frame's world placement.
+        """
+        if self.rotational:
+            return placement
+        return placement.translation[self.rows]
+
+    def error(self, x: np.ndarray | pin.SE3, xd: np.ndarray | pin.SE3) -> np.ndarray:
+        """Task error e (m,): ``x - xd``, or the selected rows of ``[p - p_d, log3(R R_d^T)]``.
+
+        Args:
+            x: actual task coordinates (m,) [m], or ``pin.SE3`` for rotational tasks.
+            xd: desired task coordinates of the same kind.
+        """
+        if not self.rotational:
+            return np.asarray(x, dtype=float) - np.asarray(xd, dtype=float)
+        return pose_error(x, xd)[self.rows]
+
+    def as_target(self, position: np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray | pin.SE3:
+        """Build a desired task value from a 3-D world position [m] and a rotation (3, 3).
+
+        Position tasks take the selected coordinates; rotational tasks need ``rotation``.
+        """
+        position = np.asarray(position, dtype=float)
+        if not self.rotational:
+            return position[self.rows]
+        if rotation is None:
+            raise TaskError(f"task {list(self.axes)} has rotational axes: a desired rotation is needed")
+        return pin.SE3(np.asarray(rotation, dtype=float), position)
+
+
+def pose_error(x: pin.SE3, xd: pin.SE3) -> np.ndarray:
+    """6-D pose error ``[p - p_d, log3(R R_d^T)]`` [m, rad], world frame, shape (6,)."""
+    out = np.empty(6)
+    out[:3] = x.translation - xd.translation
+    out[3:] = pin.log3(x.rotation @ xd.rotation.T)
+    return out
+
+
+def parse_task(spec: Any) -> Task:
+    """Parse a task specification.
+
+    Args:
+        spec: ``"xy"``, ``"position"``, ``"pose"``, or a list of distinct axis names
+            from ``x, y, z, rx, ry, rz`` (e.g. ``["x", "y", "rz"]``), or a :class:`Task`.
+
+    Raises:
+        TaskError: anything else, naming the valid forms.
+    """
+    if isinstance(spec, Task):
+        return spec
+    valid = 'valid: "xy", "position", "pose", or a list of distinct axes from x, y, z, rx, ry, rz'
+    if isinstance(spec, str):
+        if spec not in _NAMED_TASKS:
+            raise TaskError(f"task {spec!r} is not known; {valid}")
+        name, axes = spec, _NAMED_TASKS[spec]
+    elif isinstance(spec, (list, tuple)) and spec:
+        axes = tuple(str(a) for a in spec)
+        bad = [a for a in axes if a not in AXES]
+        if bad or len(set(axes)) != len(axes):
+            raise TaskError(f"task {list(spec)!r}: bad or repeated axis {bad or axes}; {valid}")
+        name = "custom"
+        for known, kaxes in _NAMED_TASKS.items():
+            if kaxes == axes:
+                name = known
+    else:
+        raise TaskError(f"task {spec!r} is not known; {valid}")
+    rows = np.array([AXES.index(a) for a in axes], dtype=int)
+    return Task(name, axes, rows, any(a.startswith("r") for a in axes))
+
+
+@dataclass(frozen=True)
+class TaskDynamics:
+    r"""Operational-space terms at one state (q, v); the paper's eq. (5).
+
+    ``Dx xddot + Cx xdot + Gx = Fx`` (plus the human force), with ``m`` the task
+    dimension and ``nv`` the number of joint velocities.
+
+    Attributes:
+        x: task coordinates (m,) [m] for position tasks, or the frame ``pin.SE3``.
+        xdot: task velocity ``J v`` (m,) [m/s, rad/s].
+        J: task Jacobian (m, nv), rows of the ``LOCAL_WORLD_ALIGNED`` frame Jacobian.
+        Jdot_v: ``Jdot v`` (m,) [m/s^2, rad/s^2], the frame's classical acceleration at zero
+            joint acceleration.
+        Dx: task-space inertia (m, m) [kg, kg m^2].
+        Cx: task-space Coriolis/centripetal matrix (m, m), or None if not requested.
+        Gx: task-space gravity force (m,) [N, N m].
+        hx: task-space bias force ``Jbar^T (C v + G) - Dx Jdot v`` (m,): equals ``Cx xdot + Gx``
+            when v has no null-space part; the exact term a law needs (Khatib's mu + p).
+        Jbar: dynamically consistent generalized inverse ``D^-1 J^T Dx`` (nv, m).
+        null_projector: ``I - J^T Jbar^T`` (nv, nv), maps a torque into the task's null space.
+        sigma_min: smallest singular value of J.
+        regularized: True if sigma_min < threshold and Dx was damped.
+        eps: the damping added to ``J D^-1 J^T`` (0 when not regularized).
+        M: joint-space inertia D(q) (nv, nv) [kg m^2].
+        nle: ``C(q, v) v + G(q)`` (nv,) [N m].
+        G: generalized gravity G(q) (nv,) [N m].
+        placement: the frame's world placement (``pin.SE3``).
+    """
+
+    x: Any
+    xdot: np.ndarray
+    J: np.ndarray
+    Jdot_v: np.ndarray
+    Dx: np.ndarray
+    Cx: np.ndarray | None
+    Gx: np.ndarray
+    hx: np.ndarray
+    Jbar: np.ndarray
+    null_projector: np.ndarray
+    sigma_min: float
+    regularized: bool
+    eps: float
+    M: np.ndarray
+    nle: np.ndarray
+    G: np.ndarray
+    placement: pin.SE3
+
+
+def sigma_min_of(J: np.ndarray) -> float:
+    """Smallest singular value of a wide or square matrix J (m, n), m <= n."""
+    m = J.shape[0]
+    if m == 1:
+        return float(np.sqrt(J[0] @ J[0]))
+    if m == 2:  # closed form of the smaller eigenvalue of the 2x2 Gram matrix
+        a = J[0] @ J[0]
+        b = J[0] @ J[1]
+        c = J[1] @ J[1]
+        half_tr = 0.5 * (a + c)
+        disc = np.sqrt(max(0.25 * (a - c) ** 2 + b * b, 0.0))
+        return float(np.sqrt(max(half_tr - disc, 0.0)))
+    w = lapack.dsyevd(J @ J.T, compute_v=0)[0]
+    return float(np.sqrt(max(w[0], 0.0)))
+
+
+def _chol_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:
+    c, info = lapack.dpotrf(M, lower=0, clean=0)
+    if info != 0:  # pragma: no cover - M is checked positive definite at load time
+        return np.linalg.solve(M, B)
+    return lapack.dpotrs(c, B, lower=0)[0]
+
+
+def compute(
+    model: pin.Model,
+    data: pin.Data,
+    frame_id: int,
+    task: Task,
+    q: np.ndarray,
+    v: np.ndarray,
+    *,
+    sigma_threshold: float = 1e-2,
+    damping: float = 0.1,
+    with_cx: bool = True,
+    force_general: bool = False,
+) -> TaskDynamics:
+    """Compute :class:`TaskDynamics` at (q, v).
+
+    Args:
+        model, data: Pinocchio model and its data (overwritten).
+        frame_id: the end-effector frame.
+        task: the selected task axes.
+        q: joint configuration (nq,).
+        v: joint velocity (nv,) [rad/s, m/s].
+        sigma_threshold: regularize when the smallest singular value of J is below this.
+        damping: mu, the relative damping at the singularity (dimensionless, > 0).
+        with_cx: also compute the Cx matrix (needs the Coriolis matrix and Jdot; skip on a
+            hot path that only needs hx).
+        force_general: use the general (redundant) formulas even for a square J.
+    """
+    rows = task.rows
+    nv = model.nv
+    m = task.m
+    pin.computeAllTerms(model, data, q, v)
+    M = data.M
+    nle = data.nle.copy()
+    G = pin.computeGeneralizedGravity(model, data, q).copy()
+    if with_cx:
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        pin.updateFramePlacement(model, data, frame_id)
+        J6 = pin.getFrameJacobian(model, data, frame_id, LWA)
+        dJ = pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)[rows]
+        J = J6[rows]
+        Jdot_v = dJ @ v
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+    else:
+        pin.updateFramePlacement(model, data, frame_id)
+        J = pin.getFrameJacobian(model, data, frame_id, LWA)[rows]
+        pin.forwardKinematics(model, data, q, v, np.zeros(nv))
+        Jdot_v = pin.getFrameClassicalAcceleration(model, data, frame_id, LWA).vector[rows]
+        dJ = C = None
+    placement = data.oMf[frame_id].copy()
+    M = M.copy()
+    xdot = J @ v
+    smin = sigma_min_of(J)
+    regularized = smin < sigma_threshold
+    eps = 0.0
+    Minv_JT = _chol_solve(M, J.T.copy())  # D^-1 J^T, (nv, m)
+    if m == nv and not regularized and not force_general:
+        # square J: the paper's forms (after eq. 6)
+        Jinv = np.linalg.inv(J)
+        Dx = Jinv.T @ M @ Jinv
+        Jbar = Jinv
+        Gx = Jinv.T @ G
+        Cx = Jinv.T @ (C - M @ Jinv @ dJ) @ Jinv if with_cx else None
+    else:
+        Lam_inv = J @ Minv_JT
+        if regularized:
+            eps = damping**2 * (1.0 - (smin / sigma_threshold) ** 2) * np.trace(Lam_inv) / m
+            eps = max(eps, 1e-12 * max(np.trace(Lam_inv), 1e-300))
+            Lam_inv = Lam_inv + eps * np.eye(m)
+        Dx = _chol_solve(Lam_inv, np.eye(m))
+        Dx = 0.5 * (Dx + Dx.T)
+        Jbar = Minv_JT @ Dx
+        Gx = Jbar.T @ G
+        Cx = Jbar.T @ C @ Jbar - Dx @ dJ @ Jbar if with_cx else None
+    hx = Jbar.T @ nle - Dx @ Jdot_v
+    null_projector = np.eye(nv) - J.T @ Jbar.T
+    return TaskDynamics(
+        x=task.coordinates(placement),
+        xdot=xdot,
+        J=J,
+        Jdot_v=Jdot_v,
+        Dx=Dx,
+        Cx=Cx,
+        Gx=Gx,
+        hx=hx,
+        Jbar=Jbar,
+        null_projector=null_projector,
+        sigma_min=smin,
+        regularized=bool(regularized),
+        eps=float(eps),
+        M=M,
+        nle=nle,
+        G=G,
+        placement=placement,
+    )
