@@ -230,6 +230,63 @@ def _chol_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:
     return lapack.dpotrs(c, B, lower=0)[0]
 
 
+def core_terms(
+    model: pin.Model,
+    data: pin.Data,
+    frame_id: int,
+    rows: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    sigma_threshold: float,
+    damping: float,
+    with_cx: bool = False,
+    force_general: bool = False,
+) -> tuple:
+    """The per-step core shared by :func:`compute` and the controllers (no record built).
+
+    Returns:
+        ``(J, Jdot_v, Dx, Jbar, hx, Cx, sigma_min, eps)``; ``Cx`` is None unless ``with_cx``.
+        ``data.oMf[frame_id]`` holds the frame placement, ``data.M`` and ``data.nle`` the
+        joint-space terms, afterwards.
+    """
+    m = rows.shape[0]
+    nv = model.nv
+    pin.computeAllTerms(model, data, q, v)
+    pin.updateFramePlacement(model, data, frame_id)
+    if with_cx:
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        J = pin.getFrameJacobian(model, data, frame_id, LWA)[rows]
+        dJ = pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)[rows]
+        Jdot_v = dJ @ v
+        C = pin.computeCoriolisMatrix(model, data, q, v)
+    else:
+        J = pin.getFrameJacobian(model, data, frame_id, LWA)[rows]
+        pin.forwardKinematics(model, data, q, v, np.zeros(nv))
+        Jdot_v = pin.getFrameClassicalAcceleration(model, data, frame_id, LWA).vector[rows]
+    M = data.M
+    smin = sigma_min_of(J)
+    eps = 0.0
+    if m == nv and smin >= sigma_threshold and not force_general:
+        # square, non-singular J: the paper's forms (after eq. 6)
+        Jinv = np.linalg.inv(J)
+        Dx = Jinv.T @ M @ Jinv
+        Jbar = Jinv
+        Cx = Jinv.T @ (C - M @ Jinv @ dJ) @ Jinv if with_cx else None
+    else:
+        Minv_JT = _chol_solve(M, J.T.copy())  # D^-1 J^T, (nv, m)
+        Lam_inv = J @ Minv_JT
+        if smin < sigma_threshold:
+            tr = np.trace(Lam_inv)
+            eps = max(damping**2 * (1.0 - (smin / sigma_threshold) ** 2) * tr / m, 1e-12 * tr)
+            Lam_inv = Lam_inv + eps * np.eye(m)
+        Dx = _chol_solve(Lam_inv, np.eye(m))
+        Dx = 0.5 * (Dx + Dx.T)
+        Jbar = Minv_JT @ Dx
+        Cx = Jbar.T @ C @ Jbar - Dx @ dJ @ Jbar if with_cx else None
+    hx = Jbar.T @ data.nle - Dx @ Jdot_v
+    return J, Jdot_v, Dx, Jbar, hx, Cx, smin, eps
+
+
 def compute(
     model: pin.Model,
     data: pin.Data,
@@ -253,71 +310,29 @@ def compute(
         v: joint velocity (nv,) [rad/s, m/s].
         sigma_threshold: regularize when the smallest singular value of J is below this.
         damping: mu, the relative damping at the singularity (dimensionless, > 0).
-        with_cx: also compute the Cx matrix (needs the Coriolis matrix and Jdot; skip on a
-            hot path that only needs hx).
+        with_cx: also compute the Cx matrix (needs the Coriolis matrix and Jdot).
         force_general: use the general (redundant) formulas even for a square J.
     """
-    rows = task.rows
-    nv = model.nv
-    m = task.m
-    pin.computeAllTerms(model, data, q, v)
-    M = data.M
+    J, Jdot_v, Dx, Jbar, hx, Cx, smin, eps = core_terms(
+        model, data, frame_id, task.rows, q, v, sigma_threshold, damping, with_cx, force_general
+    )
+    placement = data.oMf[frame_id].copy()
+    M = data.M.copy()
     nle = data.nle.copy()
     G = pin.computeGeneralizedGravity(model, data, q).copy()
-    if with_cx:
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        pin.updateFramePlacement(model, data, frame_id)
-        J6 = pin.getFrameJacobian(model, data, frame_id, LWA)
-        dJ = pin.getFrameJacobianTimeVariation(model, data, frame_id, LWA)[rows]
-        J = J6[rows]
-        Jdot_v = dJ @ v
-        C = pin.computeCoriolisMatrix(model, data, q, v)
-    else:
-        pin.updateFramePlacement(model, data, frame_id)
-        J = pin.getFrameJacobian(model, data, frame_id, LWA)[rows]
-        pin.forwardKinematics(model, data, q, v, np.zeros(nv))
-        Jdot_v = pin.getFrameClassicalAcceleration(model, data, frame_id, LWA).vector[rows]
-        dJ = C = None
-    placement = data.oMf[frame_id].copy()
-    M = M.copy()
-    xdot = J @ v
-    smin = sigma_min_of(J)
-    regularized = smin < sigma_threshold
-    eps = 0.0
-    Minv_JT = _chol_solve(M, J.T.copy())  # D^-1 J^T, (nv, m)
-    if m == nv and not regularized and not force_general:
-        # square J: the paper's forms (after eq. 6)
-        Jinv = np.linalg.inv(J)
-        Dx = Jinv.T @ M @ Jinv
-        Jbar = Jinv
-        Gx = Jinv.T @ G
-        Cx = Jinv.T @ (C - M @ Jinv @ dJ) @ Jinv if with_cx else None
-    else:
-        Lam_inv = J @ Minv_JT
-        if regularized:
-            eps = damping**2 * (1.0 - (smin / sigma_threshold) ** 2) * np.trace(Lam_inv) / m
-            eps = max(eps, 1e-12 * max(np.trace(Lam_inv), 1e-300))
-            Lam_inv = Lam_inv + eps * np.eye(m)
-        Dx = _chol_solve(Lam_inv, np.eye(m))
-        Dx = 0.5 * (Dx + Dx.T)
-        Jbar = Minv_JT @ Dx
-        Gx = Jbar.T @ G
-        Cx = Jbar.T @ C @ Jbar - Dx @ dJ @ Jbar if with_cx else None
-    hx = Jbar.T @ nle - Dx @ Jdot_v
-    null_projector = np.eye(nv) - J.T @ Jbar.T
     return TaskDynamics(
         x=task.coordinates(placement),
-        xdot=xdot,
+        xdot=J @ v,
         J=J,
         Jdot_v=Jdot_v,
         Dx=Dx,
         Cx=Cx,
-        Gx=Gx,
+        Gx=Jbar.T @ G,
         hx=hx,
         Jbar=Jbar,
-        null_projector=null_projector,
+        null_projector=np.eye(model.nv) - J.T @ Jbar.T,
         sigma_min=smin,
-        regularized=bool(regularized),
+        regularized=eps > 0.0,
         eps=float(eps),
         M=M,
         nle=nle,

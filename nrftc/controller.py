@@ -1,0 +1,226 @@
+"""Build a controller from a spec and run it in a control loop: ``tau = ctrl.compute(...)``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import ConfigError, check_keys
+from .force_compensation import FORCE_COMPENSATION, ForceCompensation
+from .laws import ControlLaw, law_class
+from .params import as_float, as_vector
+from .task_dynamics import core_terms
+
+SPEC_KEYS = ("name", "law", "surface", "robust", "force_compensation", "params", "null_space")
+
+
+@dataclass
+class StepInfo:
+    """What the last :meth:`Controller.compute` call saw and produced (overwritten each call).
+
+    Attributes:
+        e, edot: task error and rate (m,); s: sliding variable (m,); Fx: task force incl. Ff (m,) [N].
+        sigma_min: smallest singular value of J; regularized: True if the inverse was damped.
+    """
+
+    e: np.ndarray
+    edot: np.ndarray
+    s: np.ndarray
+    Fx: np.ndarray
+    sigma_min: float = 0.0
+    regularized: bool = False
+
+
+class NullSpacePosture:
+    """Posture PD torque ``tau_0 = kp (q_posture - q) - kd v``, applied through ``I - J^T Jbar^T``.
+
+    Args:
+        model: the controller's model.
+        kp: stiffness (nv,) [N m/rad], >= 0; kd: damping (nv,) [N m s/rad], >= 0.
+        posture: the posture q (nq,).
+    """
+
+    def __init__(self, model: pin.Model, kp: np.ndarray, kd: np.ndarray, posture: np.ndarray):
+        self.model = model
+        self.kp = kp
+        self.kd = kd
+        self.posture = posture
+
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """tau_0 (nv,) [N m] before projection."""
+        return self.kp * pin.difference(self.model, q, self.posture) - self.kd * v
+
+
+class Controller:
+    """A task-space controller for one robot: ``tau = compute(t, q, v, xd, xd_dot, xd_ddot, f_ext)``.
+
+    Build it with :func:`build_controller`. It keeps its own ``pin.Data`` (and the
+    state of its robust term), so one instance serves one control loop.
+
+    Attributes:
+        robot: the robot whose model the controller uses.
+        law: the :class:`~nrftc.laws.ControlLaw`.
+        force_compensation: the Ff term (eq. 18).
+        null_space: posture term for redundant arms, or None.
+        dt: control period [s].
+        name: a label (e.g. "NRFTC").
+        spec: the resolved spec (defaults filled in).
+        last: :class:`StepInfo` of the last call.
+    """
+
+    def __init__(self, robot, law: ControlLaw, force_compensation: ForceCompensation,
+                 null_space: NullSpacePosture | None, dt: float, name: str, spec: dict):
+        self.robot = robot
+        self.law = law
+        self.force_compensation = force_compensation
+        self.null_space = null_space
+        self.dt = dt
+        self.name = name
+        self.spec = spec
+        self._model = robot.model
+        self._data = robot.model.createData()
+        self._fid = robot.ee_frame_id
+        self._rows = robot.task.rows
+        self._rot = robot.task.rotational
+        self._thr = robot.sigma_threshold
+        self._damp = robot.damping
+        self._needs_cx = law.needs_cx
+        m = robot.task.m
+        self.last = StepInfo(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m))
+
+    def reset(self) -> None:
+        """Clear the law's internal state (super-twisting integrals)."""
+        self.law.reset()
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray, xd: Any, xd_dot: np.ndarray,
+                xd_ddot: np.ndarray, f_ext: np.ndarray | None = None) -> np.ndarray:
+        """Joint torque for one control step.
+
+        Args:
+            t: time [s] (unused by the shipped laws; for user laws and logs).
+            q: configuration (nq,); v: joint velocity (nv,) [rad/s].
+            xd: desired task coordinates (m,) [m], or a ``pin.SE3`` for rotational tasks.
+            xd_dot: desired task velocity (m,) [m/s, rad/s] (world frame, linear then angular).
+            xd_ddot: desired task acceleration (m,) [m/s^2, rad/s^2].
+            f_ext: sensed human force (m,) [N], needed by ``force_compensation: measured``.
+
+        Returns:
+            tau (nv,) [N m]: ``J^T (Fx + Ff) + (I - J^T Jbar^T) tau_0``.
+        """
+        J, Jdot_v, Dx, Jbar, hx, Cx, smin, eps = core_terms(
+            self._model, self._data, self._fid, self._rows, q, v, self._thr, self._damp, self._needs_cx
+        )
+        pl = self._data.oMf[self._fid]
+        if self._rot:
+            err = np.empty(6)
+            err[:3] = pl.translation - xd.translation
+            err[3:] = pin.log3(pl.rotation @ xd.rotation.T)
+            e = err[self._rows]
+        else:
+            e = pl.translation[self._rows] - xd
+        edot = J @ v - xd_dot
+        Fx, s = self.law.force(Dx, hx, Cx, e, edot, xd_dot, xd_ddot)
+        Ff = self.force_compensation.value(f_ext)
+        if Ff is not None:
+            Fx = Fx + Ff
+        tau = J.T @ Fx
+        if self.null_space is not None:
+            tau0 = self.null_space.torque(q, v)
+            tau = tau + tau0 - J.T @ (Jbar.T @ tau0)  # (I - J^T Jbar^T) tau_0
+        last = self.last
+        last.e, last.edot, last.s, last.Fx = e, edot, s, Fx
+        last.sigma_min, last.regularized = smin, eps > 0.0
+        return tau
+
+    def __repr__(self) -> str:
+        return f"Controller({self.name!r}, law={self.spec['law']!r}, robot={self.robot.name!r})"
+
+
+def build_controller(robot, spec: Mapping[str, Any] | None = None, dt: float = 1e-3, *,
+                     path: str = "controller", q_start: np.ndarray | None = None) -> Controller:
+    """Build a controller for ``robot`` from a spec dict (the ``controllers[i]`` entry of a config).
+
+    Args:
+        robot: a :class:`~nrftc.robot.Robot` (its model is the controller's model).
+        spec: ``{"law": "nrftc", "surface": "nfts", "robust": "super_twisting",
+            "force_compensation": "bound", "params": {...}, "null_space": {...}, "name": ...}``.
+            Everything is optional; parameters left out take the paper's Section V values
+            (lambda1 5, lambda2 0.5, phi 2, gamma 9, iota 7, k1 9, k2 11, Kf 1; lsmc:
+            sigma1 5, Kp 150, k1pp 9, k2pp 25). ``force_compensation`` defaults to ``none``.
+            ``null_space: {kp, kd, posture}`` (redundant arms only; posture defaults to ``q_start``).
+        dt: control period [s], > 0.
+        path: key path of the spec, for messages (e.g. ``controllers[1]``).
+        q_start: the start configuration, the default null-space posture.
+
+    Raises:
+        ConfigError / ParameterError / UnknownName: naming the key path, the value and the rule.
+    """
+    spec = dict(spec or {})
+    check_keys(spec, SPEC_KEYS, path)
+    dt = as_float(dt, "dt", gt=0)
+    m = robot.task.m
+    law_name = spec.get("law", "nrftc")
+    cls = law_class(law_name, f"{path}.law")
+    surface, robust = spec.get("surface"), spec.get("robust")
+    try:
+        accepted = cls.parameter_names(surface, robust)
+    except ConfigError as err:
+        raise ConfigError(f"{path}.{err.path}", err.value, err.expected) from None
+    fc_kind = spec.get("force_compensation", "none")
+    if fc_kind not in FORCE_COMPENSATION:
+        from .exceptions import UnknownName
+
+        raise UnknownName(f"{path}.force_compensation", fc_kind, "force compensation", sorted(FORCE_COMPENSATION))
+    fc_params = FORCE_COMPENSATION[fc_kind][1]
+    params = spec.get("params") or {}
+    ppath = f"{path}.params"
+    if not isinstance(params, Mapping):
+        raise ConfigError(ppath, params, "expected a mapping of parameter: value")
+    valid = {**accepted, **fc_params}
+    for key in params:
+        if key not in valid:
+            from .exceptions import _suggest
+
+            raise ConfigError(
+                f"{ppath}.{key}", params[key],
+                f"not a parameter of law {law_name!r} with these parts{_suggest(str(key), list(valid))}; "
+                f"valid: {', '.join(valid)}",
+            )
+    law_params = {k: v for k, v in params.items() if k in accepted}
+    law = cls(m, dt, law_params, surface, robust, ppath)
+    fc = ForceCompensation(fc_kind, m, path=ppath, **{k: v for k, v in params.items() if k in fc_params})
+    null = None
+    ns = spec.get("null_space")
+    if ns:
+        check_keys(ns, ("kp", "kd", "posture"), f"{path}.null_space")
+        if not robot.is_redundant:
+            raise ConfigError(f"{path}.null_space", ns, f"needs a redundant arm (nv = {robot.nv} > m = {m})")
+        nv = robot.nv
+        kp = as_vector(ns.get("kp", 10.0), nv, f"{path}.null_space.kp", ge=0)
+        kd = as_vector(ns.get("kd", 2.0 * np.sqrt(max(float(np.max(kp)), 0.0))), nv, f"{path}.null_space.kd", ge=0)
+        posture = ns.get("posture")
+        if posture is None:
+            posture = robot.neutral() if q_start is None else np.asarray(q_start, float)
+        posture = as_vector(posture, robot.nq, f"{path}.null_space.posture", broadcast=False)
+        null = NullSpacePosture(robot.model, kp, kd, posture)
+    resolved = {
+        "law": law_name,
+        "force_compensation": fc_kind,
+        "params": {**{k: _plain(v) for k, v in valid.items() if v is not None},
+                   **{k: _plain(v) for k, v in params.items()}},
+    }
+    if law_name != "lsmc":
+        resolved["surface"], resolved["robust"] = cls.resolve_parts(surface, robust)
+    if ns:
+        resolved["null_space"] = {"kp": kp.tolist(), "kd": kd.tolist(), "posture": posture.tolist()}
+    name = str(spec.get("name", law_name.upper()))
+    resolved["name"] = name
+    return Controller(robot, law, fc, null, dt, name, resolved)
+
+
+def _plain(v: Any) -> Any:
+    return v.tolist() if isinstance(v, np.ndarray) else v

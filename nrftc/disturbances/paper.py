@@ -1,0 +1,69 @@
+"""The paper's velocity-dependent joint disturbance (Section V)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..exceptions import ConfigError
+from ..params import as_vector
+from ..trajectories._common import join
+from .base import Disturbance, check_nv
+
+PAPER_AMPLITUDES = (1.1, 1.3)
+"""The paper's two-link amplitudes [N m]."""
+
+
+class PaperDisturbance(Disturbance):
+    r""":math:`\tau_{d,i} = a_i \sin(v_i)` with v in [rad/s] (paper, Section V).
+
+    The paper's :math:`\tau_d = [1.1\sin\dot q_1,\ 1.3\sin\dot q_2]^T` is the default for a
+    two-joint robot; for any other nv the amplitudes are required.
+
+    Args:
+        amplitudes: a (nv,) [N m] (one number: the same on every joint); default
+            [1.1, 1.3] only when nv == 2.
+        nv: number of joint velocities.
+        path: key path for error messages.
+    """
+
+    defaults: ClassVar[dict[str, Any]] = {"amplitudes": PAPER_AMPLITUDES}
+
+    def __init__(self, amplitudes: Any = PAPER_AMPLITUDES, *, nv: int, path: str = "disturbance"):
+        self.nv = check_nv(nv)
+        apath = join(path, "amplitudes")
+        if amplitudes is PAPER_AMPLITUDES and self.nv != 2:
+            raise _missing(apath, self.nv)
+        self.amplitudes = as_vector(amplitudes, self.nv, apath)
+
+    def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Return a * sin(v) (nv,) [N m]."""
+        return self.amplitudes * np.sin(v)
+
+    def bound(self) -> np.ndarray:
+        """|a| (nv,) [N m]."""
+        return np.abs(self.amplitudes)
+
+    @classmethod
+    def from_spec(
+        cls, params: Mapping[str, Any], path: str, *, nv: int, seed: int = 0, **context: Any
+    ) -> PaperDisturbance:
+        """Validate and construct; ``amplitudes`` is required unless nv == 2.
+
+        Raises:
+            ConfigError: unknown key, bad amplitudes, or amplitudes missing with nv != 2.
+        """
+        if check_nv(nv) != 2 and "amplitudes" not in (params or {}):
+            raise _missing(join(path, "amplitudes"), nv)
+        return super().from_spec(params, path, nv=nv, seed=seed, **context)
+
+
+def _missing(path: str, nv: int) -> ConfigError:
+    return ConfigError(
+        path,
+        None,
+        f"required key is missing for nv = {nv}: the default {list(PAPER_AMPLITUDES)} is the paper's "
+        f"two-joint value; give {nv} amplitudes [N m]",
+    )

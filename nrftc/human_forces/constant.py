@@ -1,0 +1,49 @@
+"""Constant force switched on over a time window."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..params import as_vector
+from ..trajectories._common import REQUIRED, as_window, join
+from .base import HumanForce, check_axes
+
+
+class ConstantForce(HumanForce):
+    """f = value for t_on <= t < t_off, else 0.
+
+    Args:
+        value: (m,) [N or N m] (one number: the same on every axis).
+        t_on: switch-on time [s] (default 0).
+        t_off: switch-off time [s] > t_on, or None (default): never.
+        axes: task axis names (m of them).
+        path: key path for error messages.
+    """
+
+    defaults: ClassVar[dict[str, Any]] = {"value": REQUIRED, "t_on": 0.0, "t_off": None}
+
+    def __init__(
+        self,
+        value: Any,
+        t_on: float = 0.0,
+        t_off: float | None = None,
+        *,
+        axes: Sequence[str],
+        path: str = "human_force",
+    ):
+        self.axes = check_axes(axes)
+        self.value = as_vector(value, len(self.axes), join(path, "value"))
+        self.t_on, self.t_off = as_window(t_on, t_off, path)
+
+    def force(self, t: float, p: np.ndarray, pdot: np.ndarray) -> np.ndarray:
+        """Return f (m,) [N, N m] at ``t`` [s]; ``p`` and ``pdot`` are unused."""
+        if t < self.t_on or t >= self.t_off:
+            return np.zeros(self.value.shape[0])
+        return self.value.copy()
+
+    def bound(self) -> np.ndarray:
+        """|value| (m,) [N, N m]."""
+        return np.abs(self.value)

@@ -1,0 +1,76 @@
+"""Sinusoidal force per task axis: the paper's human force (Section V)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..params import as_vector
+from ..trajectories._common import REQUIRED, as_window, join
+from .base import HumanForce, check_axes
+
+
+class SinusoidForce(HumanForce):
+    r"""f_i(t) = offset_i + amplitude_i sin(omega_i t + phase_i) for t_on <= t < t_off, else 0.
+
+    The paper's (Section V) :math:`f(t) = [5.5\sin(5t),\ 5.5\cos(5t)]^T` for t >= 4 s is
+    ``amplitude=[5.5, 5.5], omega=[5, 5], phase=[0, pi/2], t_on=4`` on axes ``["x", "y"]``.
+    Each vector parameter may be one number, used on every axis.
+
+    Args:
+        amplitude: (m,) [N or N m].
+        omega: (m,) [rad/s].
+        phase: (m,) [rad] (default 0).
+        offset: (m,) [N or N m] (default 0).
+        t_on: switch-on time [s] (default 0); f = 0 before.
+        t_off: switch-off time [s] > t_on, or None (default): never.
+        axes: task axis names (m of them).
+        path: key path for error messages.
+    """
+
+    defaults: ClassVar[dict[str, Any]] = {
+        "amplitude": REQUIRED,
+        "omega": REQUIRED,
+        "phase": 0.0,
+        "offset": 0.0,
+        "t_on": 0.0,
+        "t_off": None,
+    }
+
+    def __init__(
+        self,
+        amplitude: Any,
+        omega: Any,
+        phase: Any = 0.0,
+        offset: Any = 0.0,
+        t_on: float = 0.0,
+        t_off: float | None = None,
+        *,
+        axes: Sequence[str],
+        path: str = "human_force",
+    ):
+        self.axes = check_axes(axes)
+        m = len(self.axes)
+        self.amplitude = as_vector(amplitude, m, join(path, "amplitude"))
+        self.omega = as_vector(omega, m, join(path, "omega"))
+        self.phase = as_vector(phase, m, join(path, "phase"))
+        self.offset = as_vector(offset, m, join(path, "offset"))
+        self.t_on, self.t_off = as_window(t_on, t_off, path)
+        self._has_offset = bool(np.any(self.offset != 0.0))
+        self._m = m
+
+    def force(self, t: float, p: np.ndarray, pdot: np.ndarray) -> np.ndarray:
+        """Return f (m,) [N, N m] at ``t`` [s]; ``p`` and ``pdot`` are unused."""
+        if t < self.t_on or t >= self.t_off:
+            return np.zeros(self._m)
+        f = np.sin(self.omega * t + self.phase)
+        f *= self.amplitude
+        if self._has_offset:
+            f += self.offset
+        return f
+
+    def bound(self) -> np.ndarray:
+        """|offset| + |amplitude| (m,) [N, N m]."""
+        return np.abs(self.offset) + np.abs(self.amplitude)

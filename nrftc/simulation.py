@@ -1,0 +1,373 @@
+r"""ABA-based simulator: the plant, its integrators, the control loop and the log.
+
+The plant is the joint-space model of eq. (1),
+
+    ``D(q) qddot + C(q, qdot) qdot + G(q) = tau + tau_d - J^T Kf f(t)``,
+
+solved for ``qddot`` by Pinocchio's ABA on the plant's *own* model (which may
+differ from the controller's: model error), and integrated on the configuration
+manifold with ``pin.integrate`` by fixed-step RK4 (default) or semi-implicit
+Euler. The controller runs every ``control_dt`` (a multiple of ``dt``) and its
+torque is held (zero-order hold) in between. ``tau_d`` is the joint disturbance,
+``f`` the human force in task coordinates, applied through the plant's task
+Jacobian (rows of the ``LOCAL_WORLD_ALIGNED`` frame Jacobian).
+
+The log holds one sample per control step, taken before that step's control.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import SingularityError
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+#: integrator names
+INTEGRATORS = ("rk4", "semi_implicit_euler")
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Simulation settings (the ``sim`` section of a config).
+
+    Attributes:
+        T: duration [s] > 0.
+        dt: plant step [s] > 0.
+        control_dt: control period [s], an integer multiple of dt.
+        integrator: ``"rk4"`` or ``"semi_implicit_euler"``.
+        torque_limits: (nv,) [N m] clamp on the commanded torque, or None.
+        v_max: divergence bound on |v| [rad/s]; the run stops beyond it.
+    """
+
+    T: float = 10.0
+    dt: float = 1e-3
+    control_dt: float = 1e-3
+    integrator: str = "rk4"
+    torque_limits: np.ndarray | None = None
+    v_max: float = 1e3
+
+    @property
+    def substeps(self) -> int:
+        """Plant steps per control step."""
+        return round(self.control_dt / self.dt)
+
+    @property
+    def n_control(self) -> int:
+        """Number of control steps in T."""
+        return round(self.T / self.control_dt)
+
+
+class Plant:
+    """The simulated arm: its own model, the human force and the joint disturbance.
+
+    Args:
+        model: the plant's ``pin.Model`` (a copy; may differ from the controller's).
+        frame_id: end-effector frame index in ``model``.
+        rows: task rows of the 6-D twist, shape (m,).
+        human_force: object with ``force(t, p, pdot) -> (m,)`` (see :mod:`nrftc.human_forces`), or None.
+        disturbance: object with ``torque(t, q, v) -> (nv,)`` (see :mod:`nrftc.disturbances`), or None.
+        Kf: human input force gain (eq. 1/5).
+    """
+
+    def __init__(self, model: pin.Model, frame_id: int, rows: np.ndarray, human_force=None,
+                 disturbance=None, Kf: float = 1.0):
+        self.model = model
+        self.data = model.createData()
+        self.frame_id = frame_id
+        self.rows = rows
+        self.human_force = human_force
+        self.disturbance = disturbance
+        self.Kf = float(Kf)
+        self._force_needs_state = bool(getattr(human_force, "needs_state", True)) if human_force else False
+        self._euclidean = all(j.nq == j.nv for j in model.joints[1:]) and all(
+            j.shortname() in ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelPX", "JointModelPY",
+                              "JointModelPZ", "JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned")
+            for j in model.joints[1:]
+        )
+
+    def force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
+        """Human force f (m,) [N] in task coordinates at (t, q, v), or None when there is none."""
+        hf = self.human_force
+        if hf is None:
+            return None
+        if self._force_needs_state:
+            pin.forwardKinematics(self.model, self.data, q, v)
+            pin.updateFramePlacement(self.model, self.data, self.frame_id)
+            p = self.data.oMf[self.frame_id].translation
+            pdot = pin.getFrameVelocity(self.model, self.data, self.frame_id, LWA).linear
+            return hf.force(t, p, pdot)
+        return hf.force(t, None, None)
+
+    def external_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """``(tau_d - J^T Kf f, f)`` at (t, q, v); either part may be None (zero)."""
+        tau = None
+        if self.disturbance is not None:
+            tau = self.disturbance.torque(t, q, v)
+        f = self.force(t, q, v)
+        if f is not None and f.any():
+            J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, LWA)[self.rows]
+            jt = J.T @ (self.Kf * f)
+            tau = -jt if tau is None else tau - jt
+        return tau, f
+
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Forward dynamics qddot (nv,) by ABA for the commanded torque plus the external terms."""
+        ext, _ = self.external_torque(t, q, v)
+        return pin.aba(self.model, self.data, q, v, tau if ext is None else tau + ext)
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """``q (+) dq`` on the configuration manifold (plain addition for revolute/prismatic chains)."""
+        return q + dq if self._euclidean else pin.integrate(self.model, q, dq)
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float,
+             integrator: str = "rk4") -> tuple[np.ndarray, np.ndarray]:
+        """Advance (q, v) by one plant step dt with the torque held constant."""
+        acc = self.acceleration
+        if integrator == "rk4":
+            h2 = 0.5 * dt
+            a1 = acc(t, q, v, tau)
+            v2 = v + h2 * a1
+            a2 = acc(t + h2, self.integrate(q, h2 * v), v2, tau)
+            v3 = v + h2 * a2
+            a3 = acc(t + h2, self.integrate(q, h2 * v2), v3, tau)
+            v4 = v + dt * a3
+            a4 = acc(t + dt, self.integrate(q, dt * v3), v4, tau)
+            s = dt / 6.0
+            return self.integrate(q, s * (v + 2.0 * (v2 + v3) + v4)), v + s * (a1 + 2.0 * (a2 + a3) + a4)
+        v_new = v + dt * acc(t, q, v, tau)
+        return self.integrate(q, dt * v_new), v_new
+
+    def energy(self, q: np.ndarray, v: np.ndarray) -> float:
+        """Total mechanical energy (kinetic + potential) [J]."""
+        return float(pin.computeKineticEnergy(self.model, self.data, q, v)
+                     + pin.computePotentialEnergy(self.model, self.data, q))
+
+
+@dataclass
+class SimulationLog:
+    """One controller's run, sampled at every control step (N samples).
+
+    Attributes:
+        controller: the controller's name.
+        t: time (N,) [s].
+        q: configuration (N, nq); v: joint velocity (N, nv) [rad/s]; tau: applied command (N, nv) [N m].
+        x, xd: actual and desired task coordinates (N, m) [m; rad for rotational axes, as the
+            rotation vector log3(R)].
+        e, edot: task error and rate (N, m); s: sliding variable (N, m); Fx: task force incl. Ff (N, m) [N].
+        f: human force in task coordinates (N, m) [N]; f_world: the human's force on the robot (N, 3) [N].
+        p_ee, p_des: actual and desired end-effector world position (N, 3) [m].
+        sigma_min: smallest singular value of J (N,); regularized: damped-inverse steps (N,) bool.
+        saturated: steps whose torque was clamped (N,) bool.
+        status: ``"ok"``, ``"singular"`` or ``"diverged"``; message: why it stopped (or "").
+        wall_time: wall-clock duration of the run [s].
+    """
+
+    controller: str
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    e: np.ndarray
+    edot: np.ndarray
+    s: np.ndarray
+    Fx: np.ndarray
+    f: np.ndarray
+    f_world: np.ndarray
+    p_ee: np.ndarray
+    p_des: np.ndarray
+    sigma_min: np.ndarray
+    regularized: np.ndarray
+    saturated: np.ndarray
+    status: str = "ok"
+    message: str = ""
+    wall_time: float = 0.0
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    ARRAYS = ("t", "q", "v", "tau", "x", "xd", "e", "edot", "s", "Fx", "f", "f_world", "p_ee", "p_des",
+              "sigma_min", "regularized", "saturated")
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The arrays by name (what ``<controller>.npz`` holds)."""
+        return {k: getattr(self, k) for k in self.ARRAYS}
+
+    def save(self, path) -> None:
+        """Write the arrays and status to an ``.npz`` file (atomically: temp file, then rename)."""
+        import os
+        import tempfile
+        from pathlib import Path
+
+        path = Path(path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
+        os.close(fd)
+        try:
+            np.savez_compressed(tmp, **self.arrays(), status=np.array(self.status),
+                                message=np.array(self.message), controller=np.array(self.controller))
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    @classmethod
+    def load(cls, path) -> SimulationLog:
+        """Read a log written by :meth:`save`."""
+        with np.load(path) as z:
+            kw = {k: z[k] for k in cls.ARRAYS}
+            return cls(controller=str(z["controller"]), status=str(z["status"]), message=str(z["message"]), **kw)
+
+
+def _task_vector(task, pl: pin.SE3) -> np.ndarray:
+    """Task coordinates as a plain vector (rotations as log3(R) components)."""
+    if not task.rotational:
+        return pl.translation[task.rows]
+    return np.concatenate([pl.translation, pin.log3(pl.rotation)])[task.rows]
+
+
+def simulate(controller, plant: Plant, reference: Callable[[float], tuple[Any, np.ndarray, np.ndarray]],
+             q0: np.ndarray, v0: np.ndarray, settings: SimSettings, *, progress: bool = False,
+             desired_position: Callable[[float], np.ndarray] | None = None) -> SimulationLog:
+    """Run one controller on the plant from (q0, v0) for ``settings.T``.
+
+    Args:
+        controller: a :class:`~nrftc.controller.Controller` (reset before the run).
+        plant: the :class:`Plant`.
+        reference: ``t -> (xd, xd_dot, xd_ddot)`` in task coordinates (xd a ``pin.SE3`` for
+            rotational tasks).
+        q0: start configuration (nq,); v0: start velocity (nv,).
+        settings: :class:`SimSettings`.
+        progress: show a tqdm progress bar (on a terminal).
+        desired_position: ``t -> p_d (3,)`` world position, for the log (default: from xd).
+
+    Returns:
+        The :class:`SimulationLog`; ``status`` is not ``"ok"`` if the run stopped early
+        (a singular law or divergence), with the time and reason in ``message``; the log
+        then holds the samples up to that point.
+    """
+    import time as _time
+
+    task = controller.robot.task
+    m, nq, nv = task.m, plant.model.nq, plant.model.nv
+    n = settings.n_control + 1
+    sub = settings.substeps
+    dt = settings.dt
+    integ = settings.integrator
+    lim = settings.torque_limits
+    buf = {
+        "t": np.zeros(n), "q": np.zeros((n, nq)), "v": np.zeros((n, nv)), "tau": np.zeros((n, nv)),
+        "x": np.zeros((n, m)), "xd": np.zeros((n, m)), "e": np.zeros((n, m)), "edot": np.zeros((n, m)),
+        "s": np.zeros((n, m)), "Fx": np.zeros((n, m)), "f": np.zeros((n, m)), "f_world": np.zeros((n, 3)),
+        "p_ee": np.zeros((n, 3)), "p_des": np.zeros((n, 3)), "sigma_min": np.zeros(n),
+        "regularized": np.zeros(n, dtype=bool), "saturated": np.zeros(n, dtype=bool),
+    }
+    controller.reset()
+    cdata = controller._data
+    fid = controller._fid
+    trans_rows = [i for i, a in enumerate(task.axes) if not a.startswith("r")]
+    trans_axes = [("x", "y", "z").index(task.axes[i]) for i in trans_rows]
+    q = np.array(q0, dtype=float)
+    v = np.array(v0, dtype=float)
+    status, message = "ok", ""
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n, desc=controller.name, unit="step", leave=False, mininterval=0.25, file=sys.stderr)
+        except ImportError:  # pragma: no cover
+            bar = None
+    wall0 = _time.perf_counter()
+    k = 0
+    for k in range(n):
+        t = k * settings.control_dt
+        xd, xd_dot, xd_ddot = reference(t)
+        f = plant.force(t, q, v)
+        try:
+            tau = controller.compute(t, q, v, xd, xd_dot, xd_ddot, f_ext=f if f is not None else np.zeros(m))
+        except SingularityError as err:
+            status, message = "singular", f"{controller.name}: stopped at t = {t:.4f} s: {err}"
+            break
+        if lim is not None:
+            clamped = np.clip(tau, -lim, lim)
+            buf["saturated"][k] = bool(np.any(clamped != tau))
+            tau = clamped
+        info = controller.last
+        pl = cdata.oMf[fid]
+        buf["t"][k] = t
+        buf["q"][k] = q
+        buf["v"][k] = v
+        buf["tau"][k] = tau
+        buf["x"][k] = _task_vector(task, pl)
+        buf["p_ee"][k] = pl.translation
+        if task.rotational:
+            buf["xd"][k] = np.concatenate([xd.translation, pin.log3(xd.rotation)])[task.rows]
+            buf["p_des"][k] = xd.translation
+        else:
+            buf["xd"][k] = xd
+            if desired_position is not None:
+                buf["p_des"][k] = desired_position(t)
+            else:
+                pd = pl.translation.copy()
+                pd[task.rows] = xd
+                buf["p_des"][k] = pd
+        buf["e"][k] = info.e
+        buf["edot"][k] = info.edot
+        buf["s"][k] = info.s
+        buf["Fx"][k] = info.Fx
+        buf["sigma_min"][k] = info.sigma_min
+        buf["regularized"][k] = info.regularized
+        if f is not None:
+            buf["f"][k] = f
+            if trans_rows:
+                buf["f_world"][k, trans_axes] = -plant.Kf * f[trans_rows]
+        if k == n - 1:
+            break
+        for j in range(sub):
+            q, v = plant.step(t + j * dt, q, v, tau, dt, integ)
+        if bar is not None:
+            bar.update(1)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            status = "diverged"
+            message = f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: non-finite state"
+            k += 1
+            break
+        vmax = float(np.max(np.abs(v)))
+        if vmax > settings.v_max:
+            status = "diverged"
+            message = (f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: |v| = {vmax:.3g} rad/s "
+                       f"exceeds v_max = {settings.v_max:g}")
+            k += 1
+            break
+    if bar is not None:
+        bar.close()
+    wall = _time.perf_counter() - wall0
+    end = n if status == "ok" else k
+    arrays = {key: val[:end].copy() for key, val in buf.items()}
+    return SimulationLog(controller=controller.name, status=status, message=message, wall_time=wall, **arrays)
+
+
+def energy_drift(plant: Plant, q0: np.ndarray, v0: np.ndarray, T: float, dt: float,
+                 integrator: str = "rk4") -> float:
+    """Relative drift of the total energy of the passive plant (tau = 0) over T [s]: ``max |E - E0| / |E0|``."""
+    q, v = np.array(q0, float), np.array(v0, float)
+    tau = np.zeros(plant.model.nv)
+    e0 = plant.energy(q, v)
+    worst = 0.0
+    for k in range(round(T / dt)):
+        q, v = plant.step(k * dt, q, v, tau, dt, integrator)
+        worst = max(worst, abs(plant.energy(q, v) - e0))
+    return worst / max(abs(e0), 1e-300)
+
+
+def is_finite_number(x: float) -> bool:
+    """True for a finite float (helper for validation)."""
+    return isinstance(x, (int, float)) and math.isfinite(x)

@@ -1,0 +1,78 @@
+"""Base class of the sliding surfaces (paper eqs. 9-12)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+
+class SlidingSurface(ABC):
+    r"""A sliding variable s(e, edot), its equivalent control and its gain, per task axis.
+
+    For a surface ``s = S(e, edot)`` the time derivative is
+
+        ``sdot = dS/de * edot + g * eddot``,   ``g = dS/d(edot) = ds/d(xddot)``,
+
+    and the *equivalent-control acceleration* ``a_eq`` is the ``eddot`` that makes
+    ``sdot = 0``. A law then commands ``xddot = xd_ddot + a_eq + u`` with ``u`` from
+    a robust term, so that ``sdot = g * u`` (the robust terms need ``g``).
+
+    Subclasses set ``name``, ``equation`` and ``defaults`` (every parameter with its
+    default, the paper's Section V values where it gives them) and implement
+    :meth:`validate` and :meth:`evaluate`. All arrays have shape (m,), m the task
+    dimension; e [m or rad], edot [m/s or rad/s].
+
+    Args:
+        m: task dimension.
+        path: key path of the parameters, for error messages.
+        **params: the surface's parameters (a subset of ``defaults``).
+    """
+
+    name: ClassVar[str] = ""
+    equation: ClassVar[str] = ""
+    defaults: ClassVar[dict[str, Any]] = {}
+
+    def __init__(self, m: int, path: str = "params", **params: Any):
+        self.m = int(m)
+        merged = dict(self.defaults)
+        merged.update(params)
+        self.params: dict[str, Any] = self.validate(merged, self.m, path)
+
+    @classmethod
+    @abstractmethod
+    def validate(cls, params: dict[str, Any], m: int, path: str) -> dict[str, Any]:
+        """Check the paper's rules on ``params``; return them in canonical form (floats, (m,) arrays).
+
+        Raises:
+            ParameterError: naming the parameter, its value and the rule.
+        """
+
+    @abstractmethod
+    def evaluate(self, e: np.ndarray, edot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(s, a_eq, g)``: sliding variable, equivalent-control acceleration, ds/d(xddot).
+
+        Args:
+            e: tracking error (m,).
+            edot: its rate (m,).
+
+        Raises:
+            SingularityError: the surface would need an unbounded a_eq (FTSMC).
+        """
+
+    def s(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
+        """Sliding variable s (m,)."""
+        return self.evaluate(np.asarray(e, float), np.asarray(edot, float))[0]
+
+    def equivalent_acceleration(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
+        """Equivalent-control error acceleration a_eq (m,) [m/s^2] that makes sdot = 0."""
+        return self.evaluate(np.asarray(e, float), np.asarray(edot, float))[1]
+
+    def gain(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
+        """ds/d(xddot) (m,): how the commanded acceleration moves s."""
+        return self.evaluate(np.asarray(e, float), np.asarray(edot, float))[2]
+
+    def __repr__(self) -> str:
+        shown = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.params.items()}
+        return f"{type(self).__name__}({shown})"

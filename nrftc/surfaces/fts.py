@@ -1,0 +1,86 @@
+"""Fast terminal sliding surface, paper eq. (11): singular, kept to show why."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..exceptions import ParameterError, SingularityError
+from ..params import as_float, as_int, as_vector
+from .base import SlidingSurface
+
+
+class FTSSurface(SlidingSurface):
+    r"""``s = edot + sigma3 |e|^phi1 sgn(e) + sigma4 |e|^(alpha2/beta2) sgn(e)`` (eq. 11).
+
+    ``g = 1`` and ``a_eq = -(sigma3 phi1 |e|^(phi1-1) + sigma4 p |e|^(p-1)) edot`` with
+    ``p = alpha2/beta2 < 1``: the power ``p - 1`` is negative, so ``a_eq`` is unbounded
+    as ``e -> 0`` while ``edot != 0``. This is the singularity for which the paper
+    leaves FTSMC out of its comparison (its text words it as a fractional power of a
+    negative error). :meth:`evaluate` raises :class:`SingularityError` instead of
+    returning inf/NaN or an absurd value: when ``e_i = 0`` with ``edot_i != 0``, or
+    when ``|a_eq_i|`` exceeds ``singular_limit``.
+
+    Parameters:
+        sigma3, sigma4: (m,) > 0 (the paper gives no values; defaults 5 and 1).
+        phi1: >= 1 (default 1).
+        alpha2, beta2: positive odd integers, 0 < alpha2/beta2 < 1 (default 5, 7).
+        singular_limit: |a_eq| [m/s^2] above which the law is declared singular (default 1e6).
+    """
+
+    name = "fts"
+    equation = "11"
+    defaults: ClassVar[dict[str, Any]] = {
+        "sigma3": 5.0,
+        "sigma4": 1.0,
+        "phi1": 1.0,
+        "alpha2": 5,
+        "beta2": 7,
+        "singular_limit": 1e6,
+    }
+
+    @classmethod
+    def validate(cls, params, m, path):
+        a = as_int(params["alpha2"], f"{path}.alpha2", odd=True)
+        b = as_int(params["beta2"], f"{path}.beta2", odd=True)
+        if not 0 < a / b < 1:
+            raise ParameterError(f"{path}.alpha2", a, f"alpha2/beta2 = {a}/{b} must satisfy 0 < alpha2/beta2 < 1")
+        return {
+            "sigma3": as_vector(params["sigma3"], m, f"{path}.sigma3", gt=0),
+            "sigma4": as_vector(params["sigma4"], m, f"{path}.sigma4", gt=0),
+            "phi1": as_float(params["phi1"], f"{path}.phi1", ge=1.0),
+            "alpha2": a,
+            "beta2": b,
+            "singular_limit": as_float(params["singular_limit"], f"{path}.singular_limit", gt=0),
+        }
+
+    def __init__(self, m: int, path: str = "params", **params: Any):
+        super().__init__(m, path, **params)
+        self._p = self.params["alpha2"] / self.params["beta2"]
+
+    def evaluate(self, e, edot):
+        P = self.params
+        p, phi1 = self._p, P["phi1"]
+        ae = np.abs(e)
+        sg = np.sign(e)
+        s = edot + P["sigma3"] * ae**phi1 * sg + P["sigma4"] * ae**p * sg  # eq. (11)
+        moving = edot != 0.0
+        at_zero = (ae == 0.0) & moving
+        if np.any(at_zero):
+            i = int(np.flatnonzero(at_zero)[0])
+            raise SingularityError(
+                f"FTSMC surface (eq. 11) is singular on axis {i}: e = 0 with edot = {edot[i]:.4g}, "
+                f"so |e|^(alpha2/beta2 - 1) = |e|^({p - 1:.3f}) is unbounded"
+            )
+        with np.errstate(divide="ignore"):
+            coeff = P["sigma3"] * phi1 * ae ** (phi1 - 1.0) + P["sigma4"] * p * np.where(moving, ae, 1.0) ** (p - 1.0)
+        a_eq = -coeff * edot
+        big = np.abs(a_eq) > P["singular_limit"]
+        if np.any(big):
+            i = int(np.flatnonzero(big)[0])
+            raise SingularityError(
+                f"FTSMC surface (eq. 11) is singular on axis {i}: e = {e[i]:.3g}, edot = {edot[i]:.4g} need "
+                f"|a_eq| = {abs(a_eq[i]):.3g} > singular_limit {P['singular_limit']:.3g} m/s^2"
+            )
+        return s, a_eq, np.ones(self.m)

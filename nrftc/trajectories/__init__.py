@@ -1,0 +1,111 @@
+"""Desired end-effector trajectories: position (always 3-D, world frame) and orientation.
+
+Registries (name -> class, every known name in one place):
+
+- :data:`TRAJECTORIES`: ``circle`` (the paper's, Section V), ``line``, ``figure_eight``,
+  ``min_jerk``, ``waypoints``, ``csv``;
+- :data:`ORIENTATIONS`: ``constant``, ``slerp`` (pose tasks).
+
+Build one with :func:`make_trajectory` / :func:`make_orientation` from a spec such as
+``{"type": "circle", "centre": [0.7, 0, 0], "radius": 0.1, "omega": 3.14159}``; add your
+own with :func:`register_trajectory` / :func:`register_orientation`, after which it is
+usable by name from YAML.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ._common import REQUIRED, register, split_spec
+from .base import Trajectory, TrajectorySample
+from .circle import Circle
+from .csv_file import CsvTrajectory
+from .figure_eight import FigureEight
+from .line import Line
+from .min_jerk import MinJerk
+from .orientations import (
+    ORIENTATIONS,
+    ConstantOrientation,
+    Orientation,
+    OrientationSample,
+    Slerp,
+    make_orientation,
+    register_orientation,
+)
+from .waypoints import Waypoints
+
+TRAJECTORIES: dict[str, type[Trajectory]] = {
+    "circle": Circle,
+    "line": Line,
+    "figure_eight": FigureEight,
+    "min_jerk": MinJerk,
+    "waypoints": Waypoints,
+    "csv": CsvTrajectory,
+}
+"""Every position trajectory known by name."""
+
+ORIENTATION_KEY = "orientation"
+"""Key of a trajectory spec that holds the orientation spec (pose tasks); see :func:`make_trajectory`."""
+
+
+def register_trajectory(name: str, cls: type[Trajectory], replace: bool = False) -> None:
+    """Make a user's :class:`Trajectory` subclass usable by ``name`` in specs.
+
+    Args:
+        name: the ``type`` value that selects it.
+        cls: the class (its ``from_spec`` builds it).
+        replace: allow replacing an existing entry of that name.
+
+    Raises:
+        TypeError: ``cls`` is not a Trajectory subclass or ``name`` is not a string.
+        ValueError: ``name`` is taken and ``replace`` is false.
+    """
+    register(TRAJECTORIES, name, cls, Trajectory, replace)
+
+
+def make_trajectory(
+    spec: Mapping[str, Any] | str, path: str = "trajectory", base_dir: str | None = None
+) -> Trajectory:
+    """Build a position trajectory from ``{"type": name, **params}``.
+
+    An ``orientation`` key, if present, is not read here: it is the orientation spec of a
+    pose task, built with ``make_orientation(spec["orientation"], f"{path}.orientation",
+    start_rotation)``. The caller must refuse it for position-only tasks.
+
+    Args:
+        spec: the spec; ``type`` is one of :data:`TRAJECTORIES`.
+        path: key path of ``spec`` for error messages.
+        base_dir: folder that relative file paths (``csv``) are relative to, normally the
+            config file's folder; None: the current directory.
+
+    Raises:
+        UnknownName: unknown ``type`` (the message lists the known names).
+        ConfigError: any bad parameter, named by its key path.
+    """
+    cls, params = split_spec(spec, path, "trajectory", TRAJECTORIES)
+    params.pop(ORIENTATION_KEY, None)
+    return cls.from_spec(params, path, base_dir=base_dir)
+
+
+__all__ = [
+    "ORIENTATIONS",
+    "REQUIRED",
+    "TRAJECTORIES",
+    "Circle",
+    "ConstantOrientation",
+    "CsvTrajectory",
+    "FigureEight",
+    "Line",
+    "MinJerk",
+    "Orientation",
+    "OrientationSample",
+    "Slerp",
+    "Trajectory",
+    "TrajectorySample",
+    "Waypoints",
+    "make_orientation",
+    "make_trajectory",
+    "register_orientation",
+    "register_trajectory",
+]

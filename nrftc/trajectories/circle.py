@@ -1,0 +1,82 @@
+"""Circle at constant angular rate: the paper's desired trajectory (Section V)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+from ..params import as_float, as_vector
+from ._common import REQUIRED, join, plane_axes, refuse_plane_and_axes
+from .base import Trajectory, TrajectorySample
+
+
+class Circle(Trajectory):
+    r"""Circle of radius r about centre c in the plane spanned by unit vectors u, w.
+
+    .. math::
+        \theta = \omega t + \varphi,\qquad
+        p = c + r(\cos\theta\, u + \sin\theta\, w)
+
+    The paper's (Section V) :math:`x_d = [0.7 + 0.1\cos(\pi t),\ 0.1\sin(\pi t)]^T` is
+    ``centre=[0.7, 0, 0], radius=0.1, omega=pi, plane="xy"``. The motion runs from t = 0
+    (no ramp-up): at t = 0 the desired velocity is already r*omega.
+
+    Args:
+        centre: c (3,) [m], world frame.
+        radius: r [m] > 0.
+        omega: angular rate [rad/s] (negative: clockwise seen from u x w).
+        phase: phi [rad] at t = 0 (default 0).
+        plane: ``"xy"`` (u = x, w = y; default), ``"yz"``, ``"zx"`` or ``"xz"`` (the first
+            letter is u, the second w, so ``"xz"`` runs the opposite way to ``"zx"``).
+        axes: instead of ``plane``, explicit ``[u, w]``: two orthonormal 3-vectors.
+        path: key path for error messages.
+
+    Raises:
+        ConfigError: a bad value, or both ``plane`` and ``axes`` given.
+    """
+
+    defaults: ClassVar[dict[str, Any]] = {
+        "centre": REQUIRED,
+        "radius": REQUIRED,
+        "omega": REQUIRED,
+        "phase": 0.0,
+        "plane": "xy",
+        "axes": None,
+    }
+
+    def __init__(
+        self,
+        centre: Any,
+        radius: float,
+        omega: float,
+        phase: float = 0.0,
+        plane: str | None = "xy",
+        axes: Any = None,
+        path: str = "trajectory",
+    ):
+        self.centre = as_vector(centre, 3, join(path, "centre"), broadcast=False)
+        self.radius = as_float(radius, join(path, "radius"), gt=0.0)
+        self.omega = as_float(omega, join(path, "omega"))
+        self.phase = as_float(phase, join(path, "phase"))
+        self.u, self.w = plane_axes(plane, axes, path)
+        self._ru = self.radius * self.u
+        self._rw = self.radius * self.w
+
+    def sample(self, t: float) -> TrajectorySample:
+        """Position [m], velocity [m/s], acceleration [m/s^2] at ``t`` [s]; each (3,)."""
+        th = self.omega * t + self.phase
+        c, s = math.cos(th), math.sin(th)
+        radial = c * self._ru + s * self._rw
+        tangent = c * self._rw - s * self._ru
+        om = self.omega
+        return TrajectorySample(self.centre + radial, om * tangent, (-om * om) * radial)
+
+    @classmethod
+    def from_spec(cls, params: dict[str, Any], path: str, **context: Any) -> Circle:
+        """Validate ``params`` (see the class docstring) and construct; ``context`` is unused.
+
+        Raises:
+            ConfigError: unknown/missing key, bad value, or both ``plane`` and ``axes``.
+        """
+        refuse_plane_and_axes(params, path)
+        return super().from_spec(params, path, **context)

@@ -1,0 +1,43 @@
+"""Minimum-jerk point-to-point motion."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+from ..params import as_float, as_vector
+from ._common import REQUIRED, join, quintic
+from .base import Trajectory, TrajectorySample
+
+
+class MinJerk(Trajectory):
+    r"""Point-to-point motion from a to b with the minimum-jerk (quintic) profile.
+
+    .. math::
+        \tau = \frac{t - t_0}{T},\quad s = 10\tau^3 - 15\tau^4 + 6\tau^5,\quad
+        p = a + (b - a)\, s
+
+    held at a before ``t0`` and at b after ``t0 + duration``; velocity and acceleration are
+    zero at both ends, so p, pdot, pddot are continuous everywhere.
+
+    Args:
+        start: a (3,) [m], world frame.
+        end: b (3,) [m].
+        duration: T [s] > 0.
+        t0: start time [s] (default 0).
+        path: key path for error messages.
+    """
+
+    defaults: ClassVar[dict[str, Any]] = {"start": REQUIRED, "end": REQUIRED, "duration": REQUIRED, "t0": 0.0}
+
+    def __init__(self, start: Any, end: Any, duration: float, t0: float = 0.0, path: str = "trajectory"):
+        self.start = as_vector(start, 3, join(path, "start"), broadcast=False)
+        self.end = as_vector(end, 3, join(path, "end"), broadcast=False)
+        self.duration = as_float(duration, join(path, "duration"), gt=0.0)
+        self.t0 = as_float(t0, join(path, "t0"))
+        self._d = self.end - self.start
+
+    def sample(self, t: float) -> TrajectorySample:
+        """Position [m], velocity [m/s], acceleration [m/s^2] at ``t`` [s]; each (3,)."""
+        s, sd, sdd = quintic(t, self.t0, self.duration)
+        d = self._d
+        return TrajectorySample(self.start + s * d, sd * d, sdd * d)
