@@ -57,8 +57,10 @@ HEADLESS_FLAGS: tuple[str, ...] = (
 
 # Run by a small Python launcher: put the two protocol pipes on fds 3 and 4, then exec the browser.
 _LAUNCHER = (
-    "import os, sys\n"
-    "r, w = int(sys.argv[1]), int(sys.argv[2])\n"
+    "import fcntl, os, sys\n"
+    "r, w = (fcntl.fcntl(int(fd), fcntl.F_DUPFD, 10) for fd in sys.argv[1:3])\n"
+    "os.close(int(sys.argv[1]))\n"
+    "os.close(int(sys.argv[2]))\n"
     "os.dup2(r, 3)\n"
     "os.dup2(w, 4)\n"
     "os.close(r)\n"

@@ -72,8 +72,16 @@ class Controller:
         last: :class:`StepInfo` of the last call.
     """
 
-    def __init__(self, robot, law: ControlLaw, force_compensation: ForceCompensation,
-                 null_space: NullSpacePosture | None, dt: float, name: str, spec: dict):
+    def __init__(
+        self,
+        robot,
+        law: ControlLaw,
+        force_compensation: ForceCompensation,
+        null_space: NullSpacePosture | None,
+        dt: float,
+        name: str,
+        spec: dict,
+    ):
         self.robot = robot
         self.law = law
         self.force_compensation = force_compensation
@@ -96,8 +104,16 @@ class Controller:
         """Clear the law's internal state (super-twisting integrals)."""
         self.law.reset()
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray, xd: Any, xd_dot: np.ndarray,
-                xd_ddot: np.ndarray, f_ext: np.ndarray | None = None) -> np.ndarray:
+    def compute(
+        self,
+        t: float,
+        q: np.ndarray,
+        v: np.ndarray,
+        xd: Any,
+        xd_dot: np.ndarray,
+        xd_ddot: np.ndarray,
+        f_ext: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Joint torque for one control step.
 
         Args:
@@ -140,8 +156,14 @@ class Controller:
         return f"Controller({self.name!r}, law={self.spec['law']!r}, robot={self.robot.name!r})"
 
 
-def build_controller(robot, spec: Mapping[str, Any] | None = None, dt: float = 1e-3, *,
-                     path: str = "controller", q_start: np.ndarray | None = None) -> Controller:
+def build_controller(
+    robot,
+    spec: Mapping[str, Any] | None = None,
+    dt: float = 1e-3,
+    *,
+    path: str = "controller",
+    q_start: np.ndarray | None = None,
+) -> Controller:
     """Build a controller for ``robot`` from a spec dict (the ``controllers[i]`` entry of a config).
 
     Args:
@@ -186,7 +208,8 @@ def build_controller(robot, spec: Mapping[str, Any] | None = None, dt: float = 1
             from .exceptions import _suggest
 
             raise ConfigError(
-                f"{ppath}.{key}", params[key],
+                f"{ppath}.{key}",
+                params[key],
                 f"not a parameter of law {law_name!r} with these parts{_suggest(str(key), list(valid))}; "
                 f"valid: {', '.join(valid)}",
             )
@@ -210,8 +233,10 @@ def build_controller(robot, spec: Mapping[str, Any] | None = None, dt: float = 1
     resolved = {
         "law": law_name,
         "force_compensation": fc_kind,
-        "params": {**{k: _plain(v) for k, v in valid.items() if v is not None},
-                   **{k: _plain(v) for k, v in params.items()}},
+        "params": {
+            **{k: _plain(v) for k, v in valid.items() if v is not None},
+            **{k: _plain(v) for k, v in params.items()},
+        },
     }
     if law_name != "lsmc":
         resolved["surface"], resolved["robust"] = cls.resolve_parts(surface, robust)

@@ -75,8 +75,7 @@ class FrameNotFound(NrftcError, KeyError):
         self.frames = list(frames)
         where = f"{source}: " if source else ""
         self.message = (
-            f"{where}unknown frame {self.name!r}{_suggest(self.name, self.frames)}; "
-            f"frames: {', '.join(self.frames)}"
+            f"{where}unknown frame {self.name!r}{_suggest(self.name, self.frames)}; frames: {', '.join(self.frames)}"
         )
         super().__init__(self.message)
 
@@ -92,8 +91,7 @@ class JointNotFound(NrftcError, KeyError):
         self.joints = list(joints)
         where = f"{source}: " if source else ""
         self.message = (
-            f"{where}unknown joint {self.name!r}{_suggest(self.name, self.joints)}; "
-            f"joints: {', '.join(self.joints)}"
+            f"{where}unknown joint {self.name!r}{_suggest(self.name, self.joints)}; joints: {', '.join(self.joints)}"
         )
         super().__init__(self.message)
 

@@ -225,8 +225,7 @@ class Robot:
 
     def __repr__(self) -> str:
         return (
-            f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self.ee_frame!r}, "
-            f"task={list(self.task.axes)})"
+            f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, ee_frame={self.ee_frame!r}, task={list(self.task.axes)})"
         )
 
 
@@ -257,9 +256,7 @@ def load_robot(
     Raises:
         URDFError, RobotNotFound, FrameNotFound, JointNotFound, TaskError: bad input, one line each.
     """
-    loaded = load_models(
-        urdf, locked_joints=locked_joints, package_dirs=list(package_dirs) if package_dirs else None
-    )
+    loaded = load_models(urdf, locked_joints=locked_joints, package_dirs=list(package_dirs) if package_dirs else None)
     if ee_frame is None:
         if loaded.shipped is None:
             frames = [f.name for f in loaded.model.frames][1:]

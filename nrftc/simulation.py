@@ -77,8 +77,9 @@ class Plant:
         Kf: human input force gain (eq. 1/5).
     """
 
-    def __init__(self, model: pin.Model, frame_id: int, rows: np.ndarray, human_force=None,
-                 disturbance=None, Kf: float = 1.0):
+    def __init__(
+        self, model: pin.Model, frame_id: int, rows: np.ndarray, human_force=None, disturbance=None, Kf: float = 1.0
+    ):
         self.model = model
         self.data = model.createData()
         self.frame_id = frame_id
@@ -88,8 +89,17 @@ class Plant:
         self.Kf = float(Kf)
         self._force_needs_state = bool(getattr(human_force, "needs_state", True)) if human_force else False
         self._euclidean = all(j.nq == j.nv for j in model.joints[1:]) and all(
-            j.shortname() in ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelPX", "JointModelPY",
-                              "JointModelPZ", "JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned")
+            j.shortname()
+            in (
+                "JointModelRX",
+                "JointModelRY",
+                "JointModelRZ",
+                "JointModelPX",
+                "JointModelPY",
+                "JointModelPZ",
+                "JointModelRevoluteUnaligned",
+                "JointModelPrismaticUnaligned",
+            )
             for j in model.joints[1:]
         )
 
@@ -127,8 +137,9 @@ class Plant:
         """``q (+) dq`` on the configuration manifold (plain addition for revolute/prismatic chains)."""
         return q + dq if self._euclidean else pin.integrate(self.model, q, dq)
 
-    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float,
-             integrator: str = "rk4") -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, integrator: str = "rk4"
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Advance (q, v) by one plant step dt with the torque held constant."""
         acc = self.acceleration
         if integrator == "rk4":
@@ -147,8 +158,9 @@ class Plant:
 
     def energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """Total mechanical energy (kinetic + potential) [J]."""
-        return float(pin.computeKineticEnergy(self.model, self.data, q, v)
-                     + pin.computePotentialEnergy(self.model, self.data, q))
+        return float(
+            pin.computeKineticEnergy(self.model, self.data, q, v) + pin.computePotentialEnergy(self.model, self.data, q)
+        )
 
 
 @dataclass
@@ -161,6 +173,7 @@ class SimulationLog:
         q: configuration (N, nq); v: joint velocity (N, nv) [rad/s]; tau: applied command (N, nv) [N m].
         x, xd: actual and desired task coordinates (N, m) [m; rad for rotational axes, as the
             rotation vector log3(R)].
+        xd_dot: desired task velocity (N, m); xdot = edot + xd_dot.
         e, edot: task error and rate (N, m); s: sliding variable (N, m); Fx: task force incl. Ff (N, m) [N].
         f: human force in task coordinates (N, m) [N]; f_world: the human's force on the robot (N, 3) [N].
         p_ee, p_des: actual and desired end-effector world position (N, 3) [m].
@@ -177,6 +190,7 @@ class SimulationLog:
     tau: np.ndarray
     x: np.ndarray
     xd: np.ndarray
+    xd_dot: np.ndarray
     e: np.ndarray
     edot: np.ndarray
     s: np.ndarray
@@ -193,8 +207,26 @@ class SimulationLog:
     wall_time: float = 0.0
     meta: dict[str, Any] = field(default_factory=dict)
 
-    ARRAYS = ("t", "q", "v", "tau", "x", "xd", "e", "edot", "s", "Fx", "f", "f_world", "p_ee", "p_des",
-              "sigma_min", "regularized", "saturated")
+    ARRAYS = (
+        "t",
+        "q",
+        "v",
+        "tau",
+        "x",
+        "xd",
+        "xd_dot",
+        "e",
+        "edot",
+        "s",
+        "Fx",
+        "f",
+        "f_world",
+        "p_ee",
+        "p_des",
+        "sigma_min",
+        "regularized",
+        "saturated",
+    )
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The arrays by name (what ``<controller>.npz`` holds)."""
@@ -202,21 +234,16 @@ class SimulationLog:
 
     def save(self, path) -> None:
         """Write the arrays and status to an ``.npz`` file (atomically: temp file, then rename)."""
-        import os
-        import tempfile
-        from pathlib import Path
+        from ._io import atomic_path
 
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
-        os.close(fd)
-        try:
-            np.savez_compressed(tmp, **self.arrays(), status=np.array(self.status),
-                                message=np.array(self.message), controller=np.array(self.controller))
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(
+                tmp,
+                **self.arrays(),
+                status=np.array(self.status),
+                message=np.array(self.message),
+                controller=np.array(self.controller),
+            )
 
     @classmethod
     def load(cls, path) -> SimulationLog:
@@ -233,9 +260,17 @@ def _task_vector(task, pl: pin.SE3) -> np.ndarray:
     return np.concatenate([pl.translation, pin.log3(pl.rotation)])[task.rows]
 
 
-def simulate(controller, plant: Plant, reference: Callable[[float], tuple[Any, np.ndarray, np.ndarray]],
-             q0: np.ndarray, v0: np.ndarray, settings: SimSettings, *, progress: bool = False,
-             desired_position: Callable[[float], np.ndarray] | None = None) -> SimulationLog:
+def simulate(
+    controller,
+    plant: Plant,
+    reference: Callable[[float], tuple[Any, np.ndarray, np.ndarray]],
+    q0: np.ndarray,
+    v0: np.ndarray,
+    settings: SimSettings,
+    *,
+    progress: bool = False,
+    desired_position: Callable[[float], np.ndarray] | None = None,
+) -> SimulationLog:
     """Run one controller on the plant from (q0, v0) for ``settings.T``.
 
     Args:
@@ -263,11 +298,24 @@ def simulate(controller, plant: Plant, reference: Callable[[float], tuple[Any, n
     integ = settings.integrator
     lim = settings.torque_limits
     buf = {
-        "t": np.zeros(n), "q": np.zeros((n, nq)), "v": np.zeros((n, nv)), "tau": np.zeros((n, nv)),
-        "x": np.zeros((n, m)), "xd": np.zeros((n, m)), "e": np.zeros((n, m)), "edot": np.zeros((n, m)),
-        "s": np.zeros((n, m)), "Fx": np.zeros((n, m)), "f": np.zeros((n, m)), "f_world": np.zeros((n, 3)),
-        "p_ee": np.zeros((n, 3)), "p_des": np.zeros((n, 3)), "sigma_min": np.zeros(n),
-        "regularized": np.zeros(n, dtype=bool), "saturated": np.zeros(n, dtype=bool),
+        "t": np.zeros(n),
+        "q": np.zeros((n, nq)),
+        "v": np.zeros((n, nv)),
+        "tau": np.zeros((n, nv)),
+        "x": np.zeros((n, m)),
+        "xd": np.zeros((n, m)),
+        "xd_dot": np.zeros((n, m)),
+        "e": np.zeros((n, m)),
+        "edot": np.zeros((n, m)),
+        "s": np.zeros((n, m)),
+        "Fx": np.zeros((n, m)),
+        "f": np.zeros((n, m)),
+        "f_world": np.zeros((n, 3)),
+        "p_ee": np.zeros((n, 3)),
+        "p_des": np.zeros((n, 3)),
+        "sigma_min": np.zeros(n),
+        "regularized": np.zeros(n, dtype=bool),
+        "saturated": np.zeros(n, dtype=bool),
     }
     controller.reset()
     cdata = controller._data
@@ -319,6 +367,7 @@ def simulate(controller, plant: Plant, reference: Callable[[float], tuple[Any, n
                 pd = pl.translation.copy()
                 pd[task.rows] = xd
                 buf["p_des"][k] = pd
+        buf["xd_dot"][k] = xd_dot
         buf["e"][k] = info.e
         buf["edot"][k] = info.edot
         buf["s"][k] = info.s
@@ -343,8 +392,10 @@ def simulate(controller, plant: Plant, reference: Callable[[float], tuple[Any, n
         vmax = float(np.max(np.abs(v)))
         if vmax > settings.v_max:
             status = "diverged"
-            message = (f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: |v| = {vmax:.3g} rad/s "
-                       f"exceeds v_max = {settings.v_max:g}")
+            message = (
+                f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: |v| = {vmax:.3g} rad/s "
+                f"exceeds v_max = {settings.v_max:g}"
+            )
             k += 1
             break
     if bar is not None:
@@ -355,8 +406,7 @@ def simulate(controller, plant: Plant, reference: Callable[[float], tuple[Any, n
     return SimulationLog(controller=controller.name, status=status, message=message, wall_time=wall, **arrays)
 
 
-def energy_drift(plant: Plant, q0: np.ndarray, v0: np.ndarray, T: float, dt: float,
-                 integrator: str = "rk4") -> float:
+def energy_drift(plant: Plant, q0: np.ndarray, v0: np.ndarray, T: float, dt: float, integrator: str = "rk4") -> float:
     """Relative drift of the total energy of the passive plant (tau = 0) over T [s]: ``max |E - E0| / |E0|``."""
     q, v = np.array(q0, float), np.array(v0, float)
     tau = np.zeros(plant.model.nv)

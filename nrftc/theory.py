@@ -143,9 +143,7 @@ def check_surface_params(
     g = _as_param(as_int, gamma, "gamma", odd=True)
     i = _as_param(as_int, iota, "iota", odd=True)
     if not 1 < g / i < 2:
-        raise ParameterError(
-            "gamma", gamma, f"gamma/iota = {g}/{i} = {g / i:.4g} must satisfy 1 < gamma/iota < 2"
-        )
+        raise ParameterError("gamma", gamma, f"gamma/iota = {g}/{i} = {g / i:.4g} must satisfy 1 < gamma/iota < 2")
     f = _as_param(as_float, phi, "phi")
     if not f > g / i:
         raise ParameterError("phi", phi, f"must be > gamma/iota = {g}/{i} = {g / i:.4g}")

@@ -69,9 +69,7 @@ SHIPPED_ROBOTS: dict[str, ShippedRobot] = {
     for r in [
         ShippedRobot("ur3", "ur_description/urdf/ur3_robot.urdf", "tool0", (), "Universal Robots UR3, 6 DOF"),
         ShippedRobot("ur5", "ur_description/urdf/ur5_robot.urdf", "tool0", (), "Universal Robots UR5, 6 DOF"),
-        ShippedRobot(
-            "ur10", "ur_description/urdf/ur10_robot.urdf", "tool0", (), "Universal Robots UR10, 6 DOF"
-        ),
+        ShippedRobot("ur10", "ur_description/urdf/ur10_robot.urdf", "tool0", (), "Universal Robots UR10, 6 DOF"),
         ShippedRobot(
             "panda",
             "panda_description/urdf/panda.urdf",
@@ -108,9 +106,7 @@ SHIPPED_ROBOTS: dict[str, ShippedRobot] = {
             (),
             "double pendulum, 2 DOF",
         ),
-        ShippedRobot(
-            "asr_twodof", "asr_twodof_description/urdf/TwoDofs.urdf", "Tip", (), "ASR planar arm, 2 DOF"
-        ),
+        ShippedRobot("asr_twodof", "asr_twodof_description/urdf/TwoDofs.urdf", "Tip", (), "ASR planar arm, 2 DOF"),
         ShippedRobot(
             "finger_edu",
             "finger_edu_description/robots/finger_edu.urdf",
@@ -226,9 +222,7 @@ def _check_structure(root: ET.Element, path: Path) -> None:
         name = j.get("name")
         jtype = j.get("type")
         if jtype not in _JOINT_TYPES:
-            raise URDFError(
-                path, f"joint {name!r} has type {jtype!r}; valid: revolute, continuous, prismatic, fixed"
-            )
+            raise URDFError(path, f"joint {name!r} has type {jtype!r}; valid: revolute, continuous, prismatic, fixed")
         if jtype in ("floating", "planar"):
             raise URDFError(
                 path,
@@ -296,9 +290,7 @@ def _check_inertia(root: ET.Element, path: Path) -> None:
         if m < 0:
             raise URDFError(path, f"link {name!r}: non-physical mass {m:g} kg (must be > 0)")
         if m == 0 and not zero_inertia:
-            raise URDFError(
-                path, f"link {name!r}: mass 0 kg with a non-zero inertia tensor (mass must be > 0)"
-            )
+            raise URDFError(path, f"link {name!r}: mass 0 kg with a non-zero inertia tensor (mass must be > 0)")
         eig = np.linalg.eigvalsh(tensor)
         scale = max(1.0, float(np.abs(eig).max()))
         if eig[0] < -_INERTIA_TOL * scale:
@@ -458,9 +450,7 @@ def load_models(
             jid = model.getJointId(name)
             joint = model.joints[jid]
             if joint.nq != 1:
-                raise URDFError(
-                    path, f"joint {name!r} has {joint.nq} position coordinates; only 1-DOF joints lock"
-                )
+                raise URDFError(path, f"joint {name!r} has {joint.nq} position coordinates; only 1-DOF joints lock")
             if value is not None:
                 q_ref[joint.idx_q] = value
             locked[name] = float(q_ref[joint.idx_q])
@@ -504,9 +494,7 @@ def _yourdfpy_validate(path: Path) -> None:
         robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
         ok = robot.validate()
     except Exception as err:  # yourdfpy raises assorted types on bad input
-        raise URDFError(
-            path, f"yourdfpy rejects the file: {str(err).splitlines()[0] if str(err) else err!r}"
-        ) from err
+        raise URDFError(path, f"yourdfpy rejects the file: {str(err).splitlines()[0] if str(err) else err!r}") from err
     finally:
         logger.setLevel(previous)
     if not ok:

@@ -41,9 +41,7 @@ def register_disturbance(name: str, cls: type[Disturbance], replace: bool = Fals
     register(DISTURBANCES, name, cls, Disturbance, replace)
 
 
-def make_disturbance(
-    spec: Mapping[str, Any] | str, nv: int, path: str = "disturbance", seed: int = 0
-) -> Disturbance:
+def make_disturbance(spec: Mapping[str, Any] | str, nv: int, path: str = "disturbance", seed: int = 0) -> Disturbance:
     """Build a disturbance model from ``{"type": name, **params}`` (or just ``name``).
 
     Args:

@@ -58,9 +58,7 @@ class Disturbance(ABC):
         return None
 
     @classmethod
-    def from_spec(
-        cls, params: Mapping[str, Any], path: str, *, nv: int, seed: int = 0, **context: Any
-    ) -> Disturbance:
+    def from_spec(cls, params: Mapping[str, Any], path: str, *, nv: int, seed: int = 0, **context: Any) -> Disturbance:
         """Validate ``params`` against :attr:`defaults` and construct.
 
         Args:

@@ -42,9 +42,7 @@ class NoiseDisturbance(Disturbance):
 
     defaults: ClassVar[dict[str, Any]] = {"std": REQUIRED, "seed": None, "hold": 0.001}
 
-    def __init__(
-        self, std: Any, seed: int | None = None, hold: float = 0.001, *, nv: int, path: str = "disturbance"
-    ):
+    def __init__(self, std: Any, seed: int | None = None, hold: float = 0.001, *, nv: int, path: str = "disturbance"):
         self.nv = n = check_nv(nv)
         self.std = as_vector(std, n, join(path, "std"), ge=0.0)
         self.seed = 0 if seed is None else as_int(seed, join(path, "seed"), ge=0)

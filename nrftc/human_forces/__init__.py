@@ -47,9 +47,7 @@ def register_human_force(name: str, cls: type[HumanForce], replace: bool = False
     register(HUMAN_FORCES, name, cls, HumanForce, replace)
 
 
-def make_human_force(
-    spec: Mapping[str, Any] | str, axes: Sequence[str], path: str = "human_force"
-) -> HumanForce:
+def make_human_force(spec: Mapping[str, Any] | str, axes: Sequence[str], path: str = "human_force") -> HumanForce:
     """Build a human-force model from ``{"type": name, **params}`` (or just ``name``).
 
     Args:

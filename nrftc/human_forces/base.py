@@ -78,9 +78,7 @@ class HumanForce(ABC):
         return None
 
     @classmethod
-    def from_spec(
-        cls, params: Mapping[str, Any], path: str, *, axes: Sequence[str], **context: Any
-    ) -> HumanForce:
+    def from_spec(cls, params: Mapping[str, Any], path: str, *, axes: Sequence[str], **context: Any) -> HumanForce:
         """Validate ``params`` against :attr:`defaults` and construct.
 
         Args:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import numpy as np
-
 from ..exceptions import ConfigError
 from ..params import as_vector
 from ..robust_terms.super_twisting import SuperTwistingTerm
@@ -36,16 +34,22 @@ class LSMCLaw(ControlLaw):
                 raise ConfigError(key, val, f"law 'lsmc' (eq. 32) has its own {own} {key}; leave {key} out")
         return dict(cls.defaults)
 
-    def __init__(self, m: int, dt: float, params: dict[str, Any], surface: str | None = None,
-                 robust: str | None = None, path: str = "params"):
+    def __init__(
+        self,
+        m: int,
+        dt: float,
+        params: dict[str, Any],
+        surface: str | None = None,
+        robust: str | None = None,
+        path: str = "params",
+    ):
         self.parameter_names(surface, robust)
         P = dict(self.defaults)
         P.update(params)
         self.sigma1 = as_vector(P["sigma1"], m, f"{path}.sigma1", gt=0)
         self.Kp = as_vector(P["Kp"], m, f"{path}.Kp", gt=0)
         self.fr = SuperTwistingTerm(m, dt, path, k1=P["k1pp"], k2=P["k2pp"])
-        self.params = {"sigma1": self.sigma1, "Kp": self.Kp, "k1pp": self.fr.params["k1"],
-                       "k2pp": self.fr.params["k2"]}
+        self.params = {"sigma1": self.sigma1, "Kp": self.Kp, "k1pp": self.fr.params["k1"], "k2pp": self.fr.params["k2"]}
 
     def force(self, Dx, hx, Cx, e, edot, xd_dot, xd_ddot):
         s = edot + self.sigma1 * e  # eq. (9)

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Any, ClassVar
 
-import numpy as np
-
 from ..exceptions import ConfigError
 from ..robust_terms import RobustTerm, robust_term_class
 from ..surfaces import SlidingSurface, surface_class
@@ -35,8 +33,10 @@ class NRFTCLaw(ControlLaw):
         """The surface and robust-term names this law uses, defaults filled in."""
         if cls.fixed_surface is not None and surface not in (None, cls.fixed_surface):
             raise ConfigError(
-                "surface", surface, f"law {cls.name!r} uses surface {cls.fixed_surface!r} (eq. of its name); "
-                "use law 'nrftc' to combine other surfaces"
+                "surface",
+                surface,
+                f"law {cls.name!r} uses surface {cls.fixed_surface!r} (eq. of its name); "
+                "use law 'nrftc' to combine other surfaces",
             )
         return surface or cls.fixed_surface or cls.default_surface, robust or cls.default_robust
 
@@ -47,8 +47,15 @@ class NRFTCLaw(ControlLaw):
         out.update(robust_term_class(rname).defaults)
         return out
 
-    def __init__(self, m: int, dt: float, params: dict[str, Any], surface: str | None = None,
-                 robust: str | None = None, path: str = "params"):
+    def __init__(
+        self,
+        m: int,
+        dt: float,
+        params: dict[str, Any],
+        surface: str | None = None,
+        robust: str | None = None,
+        path: str = "params",
+    ):
         sname, rname = self.resolve_parts(surface, robust)
         scls, rcls = surface_class(sname), robust_term_class(rname)
         self.surface: SlidingSurface = scls(m, path, **{k: v for k, v in params.items() if k in scls.defaults})

@@ -39,5 +39,13 @@ def robust_term_class(name: str, path: str = "robust") -> type[RobustTerm]:
         raise UnknownName(path, name, "robust term", sorted(ROBUST_TERMS)) from None
 
 
-__all__ = ["ROBUST_TERMS", "ContinuousTerm", "RobustTerm", "SaturationTerm", "SignTerm", "SuperTwistingTerm",
-           "register_robust_term", "robust_term_class"]
+__all__ = [
+    "ROBUST_TERMS",
+    "ContinuousTerm",
+    "RobustTerm",
+    "SaturationTerm",
+    "SignTerm",
+    "SuperTwistingTerm",
+    "register_robust_term",
+    "robust_term_class",
+]

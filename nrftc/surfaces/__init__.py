@@ -42,5 +42,13 @@ def surface_class(name: str, path: str = "surface") -> type[SlidingSurface]:
         raise UnknownName(path, name, "sliding surface", sorted(SURFACES)) from None
 
 
-__all__ = ["SURFACES", "FTSSurface", "LinearSurface", "NFTSSurface", "NTSSurface", "SlidingSurface",
-           "register_surface", "surface_class"]
+__all__ = [
+    "SURFACES",
+    "FTSSurface",
+    "LinearSurface",
+    "NFTSSurface",
+    "NTSSurface",
+    "SlidingSurface",
+    "register_surface",
+    "surface_class",
+]

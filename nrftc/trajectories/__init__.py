@@ -64,9 +64,7 @@ def register_trajectory(name: str, cls: type[Trajectory], replace: bool = False)
     register(TRAJECTORIES, name, cls, Trajectory, replace)
 
 
-def make_trajectory(
-    spec: Mapping[str, Any] | str, path: str = "trajectory", base_dir: str | None = None
-) -> Trajectory:
+def make_trajectory(spec: Mapping[str, Any] | str, path: str = "trajectory", base_dir: str | None = None) -> Trajectory:
     """Build a position trajectory from ``{"type": name, **params}``.
 
     An ``orientation`` key, if present, is not read here: it is the orientation spec of a

@@ -41,9 +41,7 @@ REQUIRED = _Required()
 """Sentinel used in ``defaults`` dicts for a parameter the user must give."""
 
 
-def resolve_params(
-    params: Mapping[str, Any] | None, defaults: Mapping[str, Any], path: str
-) -> dict[str, Any]:
+def resolve_params(params: Mapping[str, Any] | None, defaults: Mapping[str, Any], path: str) -> dict[str, Any]:
     """Merge ``params`` over ``defaults``; refuse unknown keys and missing required ones.
 
     Args:
@@ -144,12 +142,7 @@ def as_matrix(value: Any, shape: tuple[int | None, int], path: str, what: str) -
     except (TypeError, ValueError):
         raise ConfigError(path, value, f"expected {what}") from None
     rows, cols = shape
-    if (
-        arr.ndim != 2
-        or arr.shape[1] != cols
-        or (rows is not None and arr.shape[0] != rows)
-        or arr.shape[0] < 1
-    ):
+    if arr.ndim != 2 or arr.shape[1] != cols or (rows is not None and arr.shape[0] != rows) or arr.shape[0] < 1:
         raise ConfigError(path, value, f"expected {what}")
     if not np.all(np.isfinite(arr)):
         raise ConfigError(path, value, "entries must be finite numbers")
@@ -259,9 +252,7 @@ def rotation_from(value: Mapping[str, Any], path: str) -> np.ndarray:
     check_keys(value, ROTATION_KEYS, path)
     given = [k for k in ROTATION_KEYS if value.get(k) is not None]
     if len(given) != 1:
-        raise ConfigError(
-            path, dict(value), f"give exactly one of: {', '.join(ROTATION_KEYS)} (got {len(given)})"
-        )
+        raise ConfigError(path, dict(value), f"give exactly one of: {', '.join(ROTATION_KEYS)} (got {len(given)})")
     key = given[0]
     kpath = join(path, key)
     raw = value[key]
@@ -285,9 +276,7 @@ def rotation_from(value: Mapping[str, Any], path: str) -> np.ndarray:
         )
     det = float(np.linalg.det(R))
     if det <= 0.0:
-        raise ConfigError(
-            kpath, raw, f"must be a rotation matrix with det +1 (det = {det:.6g}: a reflection)"
-        )
+        raise ConfigError(kpath, raw, f"must be a rotation matrix with det +1 (det = {det:.6g}: a reflection)")
     U, _, Vt = np.linalg.svd(R)
     return U @ Vt
 

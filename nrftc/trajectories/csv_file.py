@@ -65,9 +65,7 @@ class CsvTrajectory(Trajectory):
 
     defaults: ClassVar[dict[str, Any]] = {"file": REQUIRED, "bc": "not-a-knot"}
 
-    def __init__(
-        self, file: str, bc: str = "not-a-knot", base_dir: str | None = None, path: str = "trajectory"
-    ):
+    def __init__(self, file: str, bc: str = "not-a-knot", base_dir: str | None = None, path: str = "trajectory"):
         fpath = join(path, "file")
         self.bc = as_choice(bc, join(path, "bc"), list(BOUNDARY_CONDITIONS))
         if not isinstance(file, (str, Path)) or not str(file):
@@ -91,9 +89,7 @@ class CsvTrajectory(Trajectory):
         return TrajectorySample(*self._pp(t))
 
 
-def _read(
-    file: Path, fpath: str, raw: Any
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+def _read(file: Path, fpath: str, raw: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Parse a trajectory CSV; return t (N,), p (N, 3), v (N, 3) or None, a (N, 3) or None."""
 
     def fail(msg: str) -> ConfigError:

@@ -11,9 +11,7 @@ from .._common import ROTATION_KEYS, check_rotation, rotation_from
 from .base import Orientation, OrientationSample
 
 
-def rotation_or_start(
-    given: dict[str, Any], path: str, start_rotation: Any, what: str = "the rotation"
-) -> np.ndarray:
+def rotation_or_start(given: dict[str, Any], path: str, start_rotation: Any, what: str = "the rotation") -> np.ndarray:
     """Rotation (3, 3) from one of rpy/quaternion/matrix in ``given``, else ``start_rotation``.
 
     Raises:

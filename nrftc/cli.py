@@ -1,0 +1,246 @@
+"""The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``.
+
+Exit codes: 0 success, 2 bad input (config, URDF, arguments), 1 a run failed
+(a controller stopped early) or an unexpected internal error. Errors are one
+line on stderr, never a traceback (``--debug`` shows it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own errors: one line, exit 2
+        self.print_usage(sys.stderr)
+        print(f"nrftc: error: {message}", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="nrftc", description="Robust finite-time trajectory control (NFTSM + super-twisting) for URDF robot arms."
+    )
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run an experiment (a YAML config, or --urdf for a default one)")
+    r.add_argument("config", nargs="?", help="experiment YAML (e.g. configs/paper_table2.yaml)")
+    r.add_argument("--urdf", help="run the default experiment on this URDF file or shipped robot name")
+    r.add_argument("--ee-frame", help="end-effector frame (with --urdf)")
+    r.add_argument("--task", help='task (with --urdf): xy, position, pose, or axes like "x,y,rz"')
+    r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
+    r.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config value, e.g. --set sim.T=2 --set controllers[0].params.k1=5",
+    )
+    r.add_argument("--no-html", action="store_true", help="do not write playback.html")
+    r.add_argument("--no-figures", action="store_true", help="do not write figures/")
+    r.add_argument("--force", action="store_true", help="write into an existing non-empty run directory")
+    r.add_argument("--quiet", action="store_true", help="print only errors and the run directory")
+    r.add_argument("--meshcat", action="store_true", help="play the result in a live MeshCat viewer afterwards")
+
+    c = sub.add_parser("check", help="validate a config and check the trajectory's reachability (no simulation)")
+    c.add_argument("config")
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+
+    sub.add_parser("list", help="list the registries and the shipped robots")
+
+    v = sub.add_parser("view", help="replay a run directory in MeshCat (or write an HTML replay)")
+    v.add_argument("run_dir")
+    v.add_argument("--controller", help="controller to show (default: all)")
+    v.add_argument("--speed", type=float, default=1.0, help="playback speed factor")
+    v.add_argument("--loop", action="store_true", help="repeat until interrupted")
+    v.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML replay instead of playing")
+    return p
+
+
+def _cmd_run(args) -> int:
+    from .experiment import run_experiment
+
+    echo = (lambda msg: None) if args.quiet else (lambda msg: print(msg, flush=True))
+    if args.config and args.urdf:
+        raise _BadArgs("give either CONFIG or --urdf, not both")
+    if not args.config and not args.urdf:
+        raise _BadArgs("give a CONFIG file (e.g. configs/paper_table2.yaml) or --urdf PATH_OR_NAME")
+    if args.urdf:
+        from .config import apply_overrides
+        from .defaults import default_config
+
+        task = args.task
+        if task and "," in task:
+            task = [a.strip() for a in task.split(",")]
+        config, notes = default_config(args.urdf, args.ee_frame, task)
+        echo(f"default experiment for {args.urdf}:")
+        for n in notes:
+            echo(f"  {n}")
+        config = apply_overrides(config, args.set)
+        source = config
+    else:
+        if args.ee_frame or args.task:
+            raise _BadArgs("--ee-frame and --task go with --urdf; in a config use robot.ee_frame / robot.task")
+        source = args.config
+    result = run_experiment(
+        source,
+        args.out,
+        overrides=() if args.urdf else args.set,
+        html=False if args.no_html else None,
+        figures=False if args.no_figures else None,
+        force=args.force,
+        echo=echo,
+    )
+    print(f"results: {result.run_dir}")
+    if args.meshcat:
+        from . import meshcat_playback
+
+        meshcat_playback.play(result.experiment.robot, result.logs)
+    if not result.ok:
+        for f in result.failures:
+            print(f"nrftc: run failed: {f}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
+def _cmd_check(args) -> int:
+    from .checks import reachability_report
+    from .config import load_experiment
+
+    exp = load_experiment(args.config, args.set)
+    ok, lines = reachability_report(exp)
+    print(
+        f"{args.config}: config valid ({len(exp.controller_specs)} controllers: "
+        f"{', '.join(n for n, _ in exp.controller_specs)})"
+    )
+    for line in lines:
+        print(f"  {line}")
+    if not ok:
+        print(f"nrftc: error: {args.config}: trajectory not reachable (see above)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK
+
+
+def _cmd_list(args) -> int:
+    from .disturbances import DISTURBANCES
+    from .force_compensation import FORCE_COMPENSATION
+    from .human_forces import HUMAN_FORCES
+    from .laws import LAWS
+    from .robust_terms import ROBUST_TERMS
+    from .surfaces import SURFACES
+    from .trajectories import ORIENTATIONS, TRAJECTORIES
+    from .urdf_loader import SHIPPED_ROBOTS
+
+    def params_of(cls) -> str:
+        d = getattr(cls, "defaults", {}) or {}
+        return ", ".join(f"{k}={v}" for k, v in d.items())
+
+    def section(title, reg, doc=True):
+        print(f"{title}:")
+        for name, cls in reg.items():
+            eq = getattr(cls, "equation", "")
+            eqs = f" (eq. {eq})" if eq else ""
+            line = (cls.__doc__ or "").strip().splitlines()[0] if doc and cls.__doc__ else ""
+            print(f"  {name:<16}{eqs:<12} {line}")
+            ps = params_of(cls)
+            if ps:
+                print(f"  {'':<16}{'':<12} params: {ps}")
+        print()
+
+    section("sliding surfaces", SURFACES)
+    section("robust terms", ROBUST_TERMS)
+    section("control laws", LAWS)
+    print("force compensation:")
+    for name, (desc, ps) in FORCE_COMPENSATION.items():
+        print(f"  {name:<16} {desc}" + (f"; params: {', '.join(ps)}" if ps else ""))
+    print()
+    section("trajectories", TRAJECTORIES)
+    section("orientation profiles", ORIENTATIONS)
+    section("human force models", HUMAN_FORCES)
+    section("joint disturbances", DISTURBANCES)
+    print("shipped robots (example-robot-data):")
+    for name, r in SHIPPED_ROBOTS.items():
+        locked = f", locks {', '.join(r.locked_joints)}" if r.locked_joints else ""
+        print(f"  {name:<16} {r.description}; ee_frame {r.ee_frame}{locked}")
+    return EXIT_OK
+
+
+def _cmd_view(args) -> int:
+    from . import meshcat_playback
+    from .config import load_yaml
+    from .robot import load_robot
+
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "config.yaml").is_file():
+        raise _BadArgs(f"{run_dir}: not a run directory (no config.yaml)")
+
+    def loader(rd):
+        cfg = load_yaml(Path(rd) / "config.yaml")["robot"]
+        urdf = cfg["urdf"]
+        src = Path(urdf)
+        if not src.is_absolute():
+            # the resolved config keeps the path as written in the experiment; try it from here
+            src = Path(urdf)
+        return load_robot(
+            str(src),
+            ee_frame=cfg.get("ee_frame"),
+            task=cfg.get("task", "position"),
+            gravity=cfg.get("gravity"),
+            locked_joints=cfg.get("locked_joints"),
+        )
+
+    out = meshcat_playback.view_run_dir(
+        run_dir, loader, controller=args.controller, speed=args.speed, loop=args.loop, html=args.html
+    )
+    if args.html:
+        print(f"wrote {out}")
+    return EXIT_OK
+
+
+class _BadArgs(Exception):
+    pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``nrftc`` console script; returns the exit code."""
+    from .exceptions import NrftcError
+
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_BAD_INPUT
+    handlers = {"run": _cmd_run, "check": _cmd_check, "list": _cmd_list, "view": _cmd_view}
+    try:
+        return handlers[args.command](args)
+    except _BadArgs as err:
+        print(f"nrftc: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except NrftcError as err:
+        if args.debug:
+            raise
+        from .experiment import RunDirExists
+
+        msg = str(err)
+        print(f"nrftc: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT if not isinstance(err, RunDirExists) else EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("nrftc: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:  # an internal error: one line, no traceback unless --debug
+        if args.debug:
+            raise
+        print(
+            f"nrftc: internal error: {type(err).__name__}: {err} (rerun with --debug for the traceback)",
+            file=sys.stderr,
+        )
+        return EXIT_RUN_FAILED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""Performance indexes of a run: the paper's Table 2/3 metrics and more.
+
+Per task axis (lists of length m, in task-axis order):
+
+* ``rms``: root mean square of e over the whole run (the paper's RMS(e_i)) [m or rad];
+* ``mean_abs``: mean |e| over the whole run (the paper's "average tracking error");
+* ``rms_after``, ``max_abs_after``: RMS and max |e| over ``t >= transient``;
+* ``settling_time``: the first time after which |e_i| stays inside ``settling_tol``
+  for the rest of the run (None if it never settles) [s];
+* ``chattering_tv``: total variation of Fx per second, ``sum |Fx[k+1] - Fx[k]| / T`` [N/s];
+* ``chattering_hf``: fraction of the power of Fx (mean removed, after the transient)
+  above ``chattering_cutoff`` [Hz].
+
+Per run: ``effort`` (RMS joint torque per joint, and overall) [N m],
+``torque_saturated_steps``, ``regularized_steps``, ``sigma_min`` (smallest over
+the run), joint position limit checks (``joint_limit_violations``: steps with
+any joint outside its URDF limits; ``worst_joint`` and its excess), and for
+tasks with rotational axes ``position_error_max_after`` [m] and
+``orientation_error_max_after`` [rad] (norms over the translational/rotational axes).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def settling_time(t: np.ndarray, err: np.ndarray, tol: float) -> float | None:
+    """First time after which ``|err| <= tol`` holds to the end (None if the last sample is outside).
+
+    Args:
+        t: times (N,) [s]; err: error samples (N,); tol: band half-width (> 0).
+    """
+    outside = np.flatnonzero(np.abs(err) > tol)
+    if outside.size == 0:
+        return float(t[0])
+    last = outside[-1]
+    if last == len(t) - 1:
+        return None
+    return float(t[last + 1])
+
+
+def high_frequency_fraction(signal: np.ndarray, dt: float, cutoff: float) -> float:
+    """Fraction of the power of ``signal`` (mean removed) above ``cutoff`` [Hz]; 0 for a constant signal."""
+    x = np.asarray(signal, float) - np.mean(signal)
+    if x.size < 4:
+        return 0.0
+    spec = np.abs(np.fft.rfft(x)) ** 2
+    freqs = np.fft.rfftfreq(x.size, dt)
+    total = float(spec[1:].sum())
+    if total <= 1e-300:
+        return 0.0
+    return float(spec[freqs > cutoff].sum() / total)
+
+
+def compute_metrics(
+    log,
+    *,
+    task_axes: tuple[str, ...],
+    transient: float,
+    settling_tol: float,
+    chattering_cutoff: float,
+    q_lower: np.ndarray | None = None,
+    q_upper: np.ndarray | None = None,
+    joint_names: list[str] | None = None,
+) -> dict[str, Any]:
+    """Compute the metrics of one :class:`~nrftc.simulation.SimulationLog` (see the module docstring).
+
+    Args:
+        log: the run's log.
+        task_axes: task axis names (m,).
+        transient: start of the "after transient" window [s].
+        settling_tol: settling band [m or rad].
+        chattering_cutoff: frequency above which Fx power counts as chattering [Hz].
+        q_lower, q_upper: joint position limits (nq,), for the limit check.
+        joint_names: joint names, for reporting the worst joint.
+
+    Returns:
+        A JSON-serialisable dict.
+    """
+    t, e, Fx, tau = log.t, log.e, log.Fx, log.tau
+    n = len(t)
+    out: dict[str, Any] = {"status": log.status, "samples": int(n), "duration": float(t[-1]) if n else 0.0}
+    if log.message:
+        out["message"] = log.message
+    if n < 2:
+        return out
+    dt = float(t[1] - t[0])
+    T = float(t[-1] - t[0])
+    after = t >= transient
+    if not after.any():
+        after = np.zeros(n, bool)
+        after[-1] = True
+    out["axes"] = list(task_axes)
+    out["rms"] = np.sqrt(np.mean(e**2, axis=0)).tolist()
+    out["mean_abs"] = np.mean(np.abs(e), axis=0).tolist()
+    out["rms_after"] = np.sqrt(np.mean(e[after] ** 2, axis=0)).tolist()
+    out["max_abs_after"] = np.max(np.abs(e[after]), axis=0).tolist()
+    out["settling_time"] = [settling_time(t, e[:, i], settling_tol) for i in range(e.shape[1])]
+    out["settling_tol"] = settling_tol
+    out["transient"] = transient
+    out["chattering_tv"] = (np.sum(np.abs(np.diff(Fx, axis=0)), axis=0) / max(T, 1e-12)).tolist()
+    out["chattering_hf"] = [high_frequency_fraction(Fx[after, i], dt, chattering_cutoff) for i in range(Fx.shape[1])]
+    out["chattering_cutoff"] = chattering_cutoff
+    out["effort"] = {"rms_per_joint": np.sqrt(np.mean(tau**2, axis=0)).tolist(), "rms": float(np.sqrt(np.mean(tau**2)))}
+    out["max_abs_tau"] = np.max(np.abs(tau), axis=0).tolist()
+    out["torque_saturated_steps"] = int(np.count_nonzero(log.saturated))
+    out["regularized_steps"] = int(np.count_nonzero(log.regularized))
+    out["sigma_min"] = float(np.min(log.sigma_min))
+    rot = [i for i, a in enumerate(task_axes) if a.startswith("r")]
+    lin = [i for i, a in enumerate(task_axes) if not a.startswith("r")]
+    if rot:
+        out["orientation_error_max_after"] = float(np.max(np.linalg.norm(e[after][:, rot], axis=1)))
+        if lin:
+            out["position_error_max_after"] = float(np.max(np.linalg.norm(e[after][:, lin], axis=1)))
+    if q_lower is not None and q_upper is not None and log.q.shape[1] == len(q_lower):
+        lo = np.where(np.isfinite(q_lower), q_lower, -np.inf)
+        hi = np.where(np.isfinite(q_upper), q_upper, np.inf)
+        excess = np.maximum(log.q - hi, 0.0) + np.maximum(lo - log.q, 0.0)
+        viol = np.any(excess > 0, axis=1)
+        out["joint_limit_violations"] = int(np.count_nonzero(viol))
+        if viol.any():
+            j = int(np.argmax(excess.max(axis=0)))
+            out["worst_joint"] = joint_names[j] if joint_names and j < len(joint_names) else str(j)
+            out["worst_joint_excess"] = float(excess[:, j].max())
+    return out
