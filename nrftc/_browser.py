@@ -155,6 +155,9 @@ class Browser:
         self._buf = b""
         self._next_id = 0
         self._events: list[dict] = []
+        self._to_child: int | None = None
+        self._from_child: int | None = None
+        self._proc: subprocess.Popen | None = None
         to_child_r, self._to_child = os.pipe()
         self._from_child, from_child_w = os.pipe()
         flags = [
@@ -174,13 +177,20 @@ class Browser:
                 stderr=self._stderr,
                 start_new_session=True,
             )
+        except OSError as err:
+            self.close()
+            raise BrowserError(f"cannot run {exe}: {err}") from err
         finally:
             os.close(to_child_r)
             os.close(from_child_w)
         try:
             targets = self._call("Target.getTargets")["targetInfos"]
             pages = [t for t in targets if t.get("type") == "page"]
-            target = pages[0]["targetId"] if pages else self._call("Target.createTarget", url="about:blank")["targetId"]
+            target = (
+                pages[0]["targetId"]
+                if pages
+                else self._call("Target.createTarget", url="about:blank")["targetId"]
+            )
             self._session = self._call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
             for domain in ("Page", "Network", "Runtime"):
                 self._call(f"{domain}.enable", session=True)
@@ -219,7 +229,9 @@ class Browser:
         raw, self._buf = self._buf.split(b"\0", 1)
         return json.loads(raw)
 
-    def _call(self, method: str, *, session: bool = False, timeout: float | None = None, **params: Any) -> dict:
+    def _call(
+        self, method: str, *, session: bool = False, timeout: float | None = None, **params: Any
+    ) -> dict:
         self._next_id += 1
         msg: dict[str, Any] = {"id": self._next_id, "method": method, "params": params}
         if session:
@@ -305,13 +317,15 @@ class Browser:
                 console.append(f"console.{params.get('type')}: {text}")
             elif method == "Runtime.exceptionThrown":
                 details = params.get("exceptionDetails", {})
-                console.append(f"exception: {details.get('exception', {}).get('description', details.get('text'))}")
+                console.append(
+                    f"exception: {details.get('exception', {}).get('description', details.get('text'))}"
+                )
         self._events.clear()
         return PageCapture(png=png, requests=tuple(requests), console=tuple(console), ready=ready)
 
     def close(self) -> None:
         """Close the browser and remove its temporary profile (idempotent)."""
-        proc = getattr(self, "_proc", None)
+        proc = self._proc
         if proc is not None and proc.poll() is None:
             try:
                 os.write(self._to_child, json.dumps({"id": 0, "method": "Browser.close"}).encode() + b"\0")
@@ -320,7 +334,7 @@ class Browser:
                 proc.kill()
                 proc.wait(timeout=5)
         for fd_name in ("_to_child", "_from_child"):
-            fd = getattr(self, fd_name, None)
+            fd = getattr(self, fd_name)
             if fd is not None:
                 try:
                     os.close(fd)

@@ -224,11 +224,8 @@ def main(argv: list[str] | None = None) -> int:
     except NrftcError as err:
         if args.debug:
             raise
-        from .experiment import RunDirExists
-
-        msg = str(err)
-        print(f"nrftc: error: {msg}", file=sys.stderr)
-        return EXIT_BAD_INPUT if not isinstance(err, RunDirExists) else EXIT_BAD_INPUT
+        print(f"nrftc: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("nrftc: interrupted", file=sys.stderr)
         return 130

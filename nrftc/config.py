@@ -220,8 +220,9 @@ class Experiment:
         """Desired ``(xd, xd_dot, xd_ddot)`` in task coordinates at t [s]."""
         task = self.robot.task
         p, pd, pdd = self.trajectory.sample(t)
+        self._last = (t, p)
         if not task.rotational:
-            rows = task.rows
+            rows = task.index
             return p[rows], pd[rows], pdd[rows]
         R, w, wd = self.orientation.sample(t)
         vel = np.concatenate([pd, w])[task.rows]
@@ -229,7 +230,10 @@ class Experiment:
         return pin.SE3(R, p), vel, acc
 
     def desired_position(self, t: float) -> np.ndarray:
-        """Desired end-effector world position (3,) [m] at t."""
+        """Desired end-effector world position (3,) [m] at t (reuses the last :meth:`reference` sample)."""
+        last = getattr(self, "_last", None)
+        if last is not None and last[0] == t:
+            return last[1]
         return self.trajectory.sample(t)[0]
 
     def make_plant(self):
@@ -238,7 +242,7 @@ class Experiment:
         from .simulation import Plant
 
         fid = frame_id(self.plant_model, self.robot.ee_frame)
-        return Plant(self.plant_model, fid, self.robot.task.rows, self.human_force, self.disturbance, self.Kf)
+        return Plant(self.plant_model, fid, self.robot.task.index, self.human_force, self.disturbance, self.Kf)
 
 
 def _resolve_urdf(value: Any, base_dir: Path, path: str) -> str:

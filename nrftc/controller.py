@@ -92,7 +92,7 @@ class Controller:
         self._model = robot.model
         self._data = robot.model.createData()
         self._fid = robot.ee_frame_id
-        self._rows = robot.task.rows
+        self._rows = robot.task.index
         self._rot = robot.task.rotational
         self._thr = robot.sigma_threshold
         self._damp = robot.damping
@@ -127,7 +127,7 @@ class Controller:
         Returns:
             tau (nv,) [N m]: ``J^T (Fx + Ff) + (I - J^T Jbar^T) tau_0``.
         """
-        J, Jdot_v, Dx, Jbar, hx, Cx, smin, eps = core_terms(
+        J, _, Dx, Jbar, hx, Cx, smin, eps = core_terms(
             self._model, self._data, self._fid, self._rows, q, v, self._thr, self._damp, self._needs_cx
         )
         pl = self._data.oMf[self._fid]

@@ -60,7 +60,7 @@ import tempfile
 import time
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -100,6 +100,18 @@ _LOG_FIELDS = ("t", "q", "p_ee", "p_des", "f_world")
 
 class PlaybackError(NrftcError, RuntimeError):
     """Playback or export failed: bad log, unknown controller, or a MeshCat server that does not answer."""
+
+
+def _meshcat() -> Any:
+    """Import meshcat (on first use: it pulls in IPython) without its pyzmq deprecation warning."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message="zmq.eventloop.ioloop is deprecated", category=DeprecationWarning
+        )
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+    return meshcat
 
 
 # ----------------------------------------------------------------------------------------------
@@ -163,16 +175,20 @@ def _as_log(name: str, raw: Any, nq: int) -> _Log:
     return _Log(name, t, arrays["q"], arrays["p_ee"], arrays["p_des"], arrays["f_world"])
 
 
-def _as_logs(log_or_logs: Any, nq: int) -> dict[str, _Log]:
+def _as_logs(log_or_logs: Any, nq: int, controller: Any = None) -> dict[str, _Log]:
     if _is_single_log(log_or_logs):
-        name = str(getattr(log_or_logs, "controller", None) or getattr(log_or_logs, "name", None) or "log")
+        name = getattr(log_or_logs, "controller", None) or getattr(log_or_logs, "name", None)
+        if isinstance(controller, str):  # one log: the name given is its label
+            name = controller
+        name = str(name or "log")
         return {name: _as_log(name, log_or_logs, nq)}
     if isinstance(log_or_logs, Mapping):
         if not log_or_logs:
             raise PlaybackError("no logs to play")
         return {str(k): _as_log(str(k), v, nq) for k, v in log_or_logs.items()}
     raise PlaybackError(
-        f"expected a log (fields t, q, p_ee, p_des, f_world) or a mapping name -> log, got {type(log_or_logs).__name__}"
+        "expected a log (fields t, q, p_ee, p_des, f_world) or a mapping name -> log, "
+        f"got {type(log_or_logs).__name__}"
     )
 
 
@@ -263,7 +279,9 @@ def _quat_y_to(direction: np.ndarray) -> np.ndarray:
 def _decimate(points: np.ndarray, limit: int = MAX_PATH_POINTS) -> np.ndarray:
     if points.shape[0] <= limit:
         return points
-    idx = np.unique(np.r_[np.linspace(0, points.shape[0] - 1, limit).round().astype(int), points.shape[0] - 1])
+    idx = np.unique(
+        np.r_[np.linspace(0, points.shape[0] - 1, limit).round().astype(int), points.shape[0] - 1]
+    )
     return points[idx]
 
 
@@ -308,7 +326,7 @@ class _Motion:
 
 
 def _frame_times(duration: float, fps: float) -> np.ndarray:
-    n = int(math.floor(duration * fps + 1e-9))
+    n = math.floor(duration * fps + 1e-9)
     times = np.arange(n + 1) / fps
     if duration - times[-1] > 1e-9:
         times = np.r_[times, duration]
@@ -359,7 +377,7 @@ def _reach(robot: Any) -> float:
     return total if total > 1e-6 else 1.0
 
 
-def _arrow(motion: _Motion, force_scale: float, head_len: float) -> _Arrow | None:
+def _arrow(motion: _Motion, force_scale: float) -> _Arrow | None:
     if motion.force is None:
         return None
     mag = np.linalg.norm(motion.force, axis=1)
@@ -378,7 +396,9 @@ def _arrow_parts(length: np.ndarray, head_len: float) -> dict[str, tuple[np.ndar
     shaft = length - head
     zeros = np.zeros_like(length)
     shaft_pos = np.stack([zeros, shaft / 2.0, zeros], axis=1)
-    shaft_scale = np.stack([np.ones_like(length), np.maximum(shaft, _SCALE_EPS), np.ones_like(length)], axis=1)
+    shaft_scale = np.stack(
+        [np.ones_like(length), np.maximum(shaft, _SCALE_EPS), np.ones_like(length)], axis=1
+    )
     head_pos = np.stack([zeros, length - head / 2.0, zeros], axis=1)
     head_scale = np.repeat(np.maximum(head / head_len, _SCALE_EPS)[:, None], 3, axis=1)
     return {"shaft": (shaft_pos, shaft_scale), "head": (head_pos, head_scale)}
@@ -394,7 +414,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Camera:
-    """Camera looking from ``position`` at ``target`` (world, [m]) with ``up`` (unit) and vertical ``fov`` [deg]."""
+    """Camera at ``position`` looking at ``target`` (world [m]), ``up`` (unit), vertical ``fov`` [deg]."""
 
     target: np.ndarray
     position: np.ndarray
@@ -438,10 +458,11 @@ class _Layout:
     camera: _Camera
     labels: bool
     body_slugs: list[str]
-    arrows: list[_Arrow | None] = field(default_factory=list)
+    arrows: list[_Arrow | None]
 
     @property
     def head_len(self) -> float:
+        """Length of the force arrow's head at full size [m]."""
         return 0.08 * self.reach
 
 
@@ -474,7 +495,7 @@ MIN_ASPECT = 1.2
 
 
 def _fit_distance(rel: np.ndarray, direction: np.ndarray, up: np.ndarray) -> float:
-    """Camera distance [m] along ``direction`` at which points ``rel`` (M, 3) around the target fit the view."""
+    """Camera distance [m] along ``direction`` at which points ``rel`` (M, 3) around the target fit."""
     right = np.cross(up, direction)
     if np.linalg.norm(right) < 1e-6:
         right = np.cross(np.eye(3)[int(np.argmin(np.abs(direction)))], direction)
@@ -516,7 +537,9 @@ def _layout(
         durations = np.array([m.duration for m in motions])
         starts = np.r_[0.0, np.cumsum(durations)[:-1]]
         total = float(durations.sum())
-    fmax = max((float(np.linalg.norm(m.force, axis=1).max()) for m in motions if m.force is not None), default=0.0)
+    fmax = max(
+        (float(np.linalg.norm(m.force, axis=1).max()) for m in motions if m.force is not None), default=0.0
+    )
     if force_scale is None:
         force_scale = 0.4 * reach / fmax if fmax > 0 else 0.0
     elif not (np.isfinite(force_scale) and force_scale >= 0):
@@ -527,17 +550,30 @@ def _layout(
     for m, off in zip(motions, offsets, strict=True):
         pts.append(m.body_pos.reshape(-1, 3) + off)
         pts.append(m.path_actual + off)
+        if m.force is not None:
+            pts.append(m.p_ee + force_scale * m.force + off)  # arrow tips
         if m.path_desired is not None:
             pts.append(m.path_desired + off)
         if labels:
             pts.append((off + (1.2 + 0.1) * reach * up)[None, :])
     pts = np.concatenate(pts)
     centre = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
-    camera = _Camera(target=centre, position=centre + _fit_distance(pts - centre, direction, up) * direction, up=up)
-    slugs = list(_body_slugs(robot).values())
-    lay = _Layout(motions, offsets, starts, total, not side_by_side, reach, float(force_scale), camera, labels, slugs)
-    lay.arrows.extend(_arrow(m, lay.force_scale, lay.head_len) for m in motions)
-    return lay
+    camera = _Camera(
+        target=centre, position=centre + _fit_distance(pts - centre, direction, up) * direction, up=up
+    )
+    return _Layout(
+        motions=motions,
+        offsets=offsets,
+        starts=starts,
+        total=total,
+        sequential=not side_by_side,
+        reach=reach,
+        force_scale=float(force_scale),
+        camera=camera,
+        labels=labels,
+        body_slugs=list(_body_slugs(robot).values()),
+        arrows=[_arrow(m, float(force_scale)) for m in motions],
+    )
 
 
 # ----------------------------------------------------------------------------------------------
@@ -562,7 +598,7 @@ def _label_object(text: str, height: float) -> Any:
     """A camera-facing sprite showing ``text`` with letters ``height`` [m] tall (PNG drawn with Pillow)."""
     import io
 
-    import meshcat.geometry as mg
+    mg = _meshcat().geometry
     from PIL import Image, ImageDraw, ImageFont
 
     size = 56
@@ -575,7 +611,9 @@ def _label_object(text: str, height: float) -> Any:
     x0, _, x1, _ = probe.textbbox((0, 0), text, font=font, stroke_width=4)
     img = Image.new("RGBA", (x1 - x0 + 16, bottom - top + 16), (0, 0, 0, 0))
     white, black = (255, 255, 255, 255), (0, 0, 0, 255)
-    ImageDraw.Draw(img).text((8 - x0, 8 - top), text, font=font, fill=white, stroke_width=4, stroke_fill=black)
+    ImageDraw.Draw(img).text(
+        (8 - x0, 8 - top), text, font=font, fill=white, stroke_width=4, stroke_fill=black
+    )
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     height = height * img.height / (bottom - top)
@@ -633,7 +671,7 @@ def _body_slugs(robot: Any) -> dict[str, str]:
 
 def _build_scene(vis: Visualizer, robot: Any, lay: _Layout) -> None:
     """Send the static scene: geometry, paths, arrows, labels, camera, and the first frame's pose."""
-    import meshcat.geometry as mg
+    mg = _meshcat().geometry
 
     vis[_ROOT].delete()
     _send_view(vis, lay.camera)
@@ -656,7 +694,9 @@ def _build_scene(vis: Visualizer, robot: Any, lay: _Layout) -> None:
             vis[_node(m, "desired_path")].set_object(
                 mg.Line(mg.PointsGeometry(m.path_desired.T), mg.LineBasicMaterial(color=DESIRED_COLOR))
             )
-            vis[_node(m, "desired_point")].set_object(mg.Sphere(0.02 * r), mg.MeshLambertMaterial(color=DESIRED_COLOR))
+            vis[_node(m, "desired_point")].set_object(
+                mg.Sphere(0.02 * r), mg.MeshLambertMaterial(color=DESIRED_COLOR)
+            )
         if lay.arrows[i] is not None:
             material = mg.MeshLambertMaterial(color=FORCE_COLOR)
             vis[_node(m, "force", "shaft")].set_object(mg.Cylinder(1.0, 0.012 * r), material)
@@ -727,7 +767,7 @@ def _send_frame(vis: Visualizer, lay: _Layout, i: int, k: int) -> None:
 # Animation (HTML export)
 # ----------------------------------------------------------------------------------------------
 def _keys(times: np.ndarray, values: np.ndarray, start: float, total: float, fps: float) -> tuple[list, list]:
-    """Key frames (in frame units of ``fps``) of one track, held constant before ``start`` and up to ``total``."""
+    """Key frames (in frames of ``fps``) of one track, held before ``start`` and up to ``total`` [s]."""
     frames = (start + times) * fps
     vals = values.tolist()
     if start > 0:
@@ -740,7 +780,12 @@ def _keys(times: np.ndarray, values: np.ndarray, start: float, total: float, fps
 
 
 def _animation(vis: Visualizer, lay: _Layout, fps: float) -> Any:
-    from meshcat.animation import Animation, AnimationClip, AnimationTrack
+    animation = _meshcat().animation
+    Animation, AnimationClip, AnimationTrack = (
+        animation.Animation,
+        animation.AnimationClip,
+        animation.AnimationTrack,
+    )
 
     anim = Animation(default_framerate=fps)
 
@@ -775,7 +820,10 @@ def _animation(vis: Visualizer, lay: _Layout, fps: float) -> Any:
             for part, (pos, scale) in _arrow_parts(arrow.length, lay.head_len).items():
                 clip(
                     _node(m, "force", part),
-                    [("position", "vector3", m.times, pos, start), ("scale", "vector3", m.times, scale, start)],
+                    [
+                        ("position", "vector3", m.times, pos, start),
+                        ("scale", "vector3", m.times, scale, start),
+                    ],
                 )
         if lay.sequential and len(lay.motions) > 1:
             end = start + m.duration
@@ -915,7 +963,8 @@ _LOADER_JS = r"""
     var data = fromBase64(holder.textContent);
     if (holder.dataset.encoding !== "gzip") return Promise.resolve(data);
     if (typeof DecompressionStream === "undefined")
-      return Promise.reject(new Error("this browser lacks DecompressionStream (Chrome 80+, Firefox 113+, Safari 16.4+)"));
+      return Promise.reject(new Error(
+        "this browser lacks DecompressionStream (Chrome 80+, Firefox 113+, Safari 16.4+)"));
     var stream = new Blob([data]).stream().pipeThrough(new DecompressionStream("gzip"));
     return new Response(stream).arrayBuffer().then(function (b) { return new Uint8Array(b); });
   }
@@ -955,9 +1004,7 @@ _LOADER_JS = r"""
 
 
 def _viewer_js() -> str:
-    import meshcat
-
-    path = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
+    path = Path(_meshcat().__file__).parent / "viewer" / "dist" / "main.min.js"
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
@@ -1045,7 +1092,7 @@ def _check_fps(fps: float) -> float:
 
 
 def _prepare(robot, log_or_logs, *, fps, controller, side_by_side, offset, force_scale) -> _Layout:
-    logs = _select(_as_logs(log_or_logs, robot.model.nq), controller)
+    logs = _select(_as_logs(log_or_logs, robot.model.nq, controller), controller)
     return _layout(robot, logs, fps=fps, side_by_side=side_by_side, offset=offset, force_scale=force_scale)
 
 
@@ -1088,7 +1135,7 @@ def export_html(
     Raises:
         PlaybackError: bad log, unknown controller, bad fps or force_scale, or the file cannot be written.
     """
-    from meshcat import Visualizer
+    Visualizer = _meshcat().Visualizer
 
     fps = _check_fps(fps)
     lay = _prepare(
@@ -1354,8 +1401,10 @@ def open_viewer(
     Raises:
         PlaybackError: the server cannot start (e.g. the port is busy) or does not answer in time.
     """
-    from meshcat import Visualizer
+    Visualizer = _meshcat().Visualizer
 
+    if port is not None and not (isinstance(port, int) and 0 < port < 65536):
+        raise PlaybackError(f"port = {port!r}: expected an integer in 1..65535 (or None to pick one)")
     if zmq_url is not None:
         _check_local(zmq_url, allow_remote)
         window = _Window(zmq_url, timeout=timeout)
@@ -1381,7 +1430,7 @@ def close_viewer(viewer: Visualizer) -> None:
 
 
 def _live_viewer(viewer: Any) -> Visualizer:
-    from meshcat import Visualizer
+    Visualizer = _meshcat().Visualizer
 
     if viewer is None:
         return open_viewer()
@@ -1489,7 +1538,7 @@ def _play_group(vis: Visualizer, lay: _Layout, group: list[int], speed: float, f
         if k == nframes - 1:
             break
         elapsed = (time.perf_counter() - start) * speed  # log time reached [s]
-        due = int(math.floor(elapsed * fps)) + 1  # next frame not yet due
+        due = math.floor(elapsed * fps) + 1  # next frame not yet due
         k = min(max(k + 1, due), nframes - 1)
         wait = (k / fps) / speed - (time.perf_counter() - start)
         if wait > 0:

@@ -71,7 +71,7 @@ class Plant:
     Args:
         model: the plant's ``pin.Model`` (a copy; may differ from the controller's).
         frame_id: end-effector frame index in ``model``.
-        rows: task rows of the 6-D twist, shape (m,).
+        rows: task rows of the 6-D twist: an index array (m,) or a slice (``Task.index``).
         human_force: object with ``force(t, p, pdot) -> (m,)`` (see :mod:`nrftc.human_forces`), or None.
         disturbance: object with ``torque(t, q, v) -> (nv,)`` (see :mod:`nrftc.disturbances`), or None.
         Kf: human input force gain (eq. 1/5).
@@ -104,9 +104,9 @@ class Plant:
         )
 
     def force(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
-        """Human force f (m,) [N] in task coordinates at (t, q, v), or None when there is none."""
+        """Human force f (m,) [N] in task coordinates at (t, q, v), or None when it is zero."""
         hf = self.human_force
-        if hf is None:
+        if hf is None or not hf.active(t):
             return None
         if self._force_needs_state:
             pin.forwardKinematics(self.model, self.data, q, v)
@@ -116,45 +116,45 @@ class Plant:
             return hf.force(t, p, pdot)
         return hf.force(t, None, None)
 
-    def external_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """``(tau_d - J^T Kf f, f)`` at (t, q, v); either part may be None (zero)."""
-        tau = None
-        if self.disturbance is not None:
-            tau = self.disturbance.torque(t, q, v)
+    def external_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
+        """``tau_d - J^T Kf f`` (nv,) [N m] at (t, q, v), or None when both are zero."""
+        tau = None if self.disturbance is None else self.disturbance.torque(t, q, v)
         f = self.force(t, q, v)
-        if f is not None and f.any():
+        if f is not None:
             J = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, LWA)[self.rows]
             jt = J.T @ (self.Kf * f)
             tau = -jt if tau is None else tau - jt
-        return tau, f
+        return tau
 
     def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Forward dynamics qddot (nv,) by ABA for the commanded torque plus the external terms."""
-        ext, _ = self.external_torque(t, q, v)
+        ext = self.external_torque(t, q, v)
         return pin.aba(self.model, self.data, q, v, tau if ext is None else tau + ext)
 
     def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """``q (+) dq`` on the configuration manifold (plain addition for revolute/prismatic chains)."""
+        """``q (+) dq`` on the configuration manifold (``pin.integrate``; plain addition, which is
+        what it computes, for chains of revolute/prismatic joints)."""
         return q + dq if self._euclidean else pin.integrate(self.model, q, dq)
 
     def step(
         self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, integrator: str = "rk4"
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Advance (q, v) by one plant step dt with the torque held constant."""
+        """Advance (q, v) by one plant step dt with the torque held constant (zero-order hold)."""
         acc = self.acceleration
+        integ = self.integrate
         if integrator == "rk4":
             h2 = 0.5 * dt
             a1 = acc(t, q, v, tau)
             v2 = v + h2 * a1
-            a2 = acc(t + h2, self.integrate(q, h2 * v), v2, tau)
+            a2 = acc(t + h2, integ(q, h2 * v), v2, tau)
             v3 = v + h2 * a2
-            a3 = acc(t + h2, self.integrate(q, h2 * v2), v3, tau)
+            a3 = acc(t + h2, integ(q, h2 * v2), v3, tau)
             v4 = v + dt * a3
-            a4 = acc(t + dt, self.integrate(q, dt * v3), v4, tau)
+            a4 = acc(t + dt, integ(q, dt * v3), v4, tau)
             s = dt / 6.0
-            return self.integrate(q, s * (v + 2.0 * (v2 + v3) + v4)), v + s * (a1 + 2.0 * (a2 + a3) + a4)
+            return integ(q, s * (v + 2.0 * (v2 + v3) + v4)), v + s * (a1 + 2.0 * (a2 + a3) + a4)
         v_new = v + dt * acc(t, q, v, tau)
-        return self.integrate(q, dt * v_new), v_new
+        return integ(q, dt * v_new), v_new
 
     def energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """Total mechanical energy (kinetic + potential) [J]."""
@@ -317,6 +317,16 @@ def simulate(
         "regularized": np.zeros(n, dtype=bool),
         "saturated": np.zeros(n, dtype=bool),
     }
+    b_t, b_q, b_v, b_tau = buf["t"], buf["q"], buf["v"], buf["tau"]
+    b_x, b_xd, b_xddot, b_e, b_edot = buf["x"], buf["xd"], buf["xd_dot"], buf["e"], buf["edot"]
+    b_s, b_Fx, b_f, b_fw = buf["s"], buf["Fx"], buf["f"], buf["f_world"]
+    b_pee, b_pdes, b_smin = buf["p_ee"], buf["p_des"], buf["sigma_min"]
+    b_reg, b_sat = buf["regularized"], buf["saturated"]
+    rows = task.index
+    rotational = task.rotational
+    step = plant.step
+    v_max = settings.v_max
+    last = n - 1
     controller.reset()
     cdata = controller._data
     fid = controller._fid
@@ -346,56 +356,53 @@ def simulate(
             break
         if lim is not None:
             clamped = np.clip(tau, -lim, lim)
-            buf["saturated"][k] = bool(np.any(clamped != tau))
+            b_sat[k] = bool((clamped != tau).any())
             tau = clamped
         info = controller.last
         pl = cdata.oMf[fid]
-        buf["t"][k] = t
-        buf["q"][k] = q
-        buf["v"][k] = v
-        buf["tau"][k] = tau
-        buf["x"][k] = _task_vector(task, pl)
-        buf["p_ee"][k] = pl.translation
-        if task.rotational:
-            buf["xd"][k] = np.concatenate([xd.translation, pin.log3(xd.rotation)])[task.rows]
-            buf["p_des"][k] = xd.translation
+        b_t[k] = t
+        b_q[k] = q
+        b_v[k] = v
+        b_tau[k] = tau
+        b_pee[k] = p_ee = pl.translation
+        if rotational:
+            b_x[k] = np.concatenate([p_ee, pin.log3(pl.rotation)])[rows]
+            b_xd[k] = np.concatenate([xd.translation, pin.log3(xd.rotation)])[rows]
+            b_pdes[k] = xd.translation
         else:
-            buf["xd"][k] = xd
+            b_x[k] = p_ee[rows]
+            b_xd[k] = xd
             if desired_position is not None:
-                buf["p_des"][k] = desired_position(t)
+                b_pdes[k] = desired_position(t)
             else:
-                pd = pl.translation.copy()
-                pd[task.rows] = xd
-                buf["p_des"][k] = pd
-        buf["xd_dot"][k] = xd_dot
-        buf["e"][k] = info.e
-        buf["edot"][k] = info.edot
-        buf["s"][k] = info.s
-        buf["Fx"][k] = info.Fx
-        buf["sigma_min"][k] = info.sigma_min
-        buf["regularized"][k] = info.regularized
+                b_pdes[k] = p_ee
+                b_pdes[k, rows] = xd
+        b_xddot[k] = xd_dot
+        b_e[k] = info.e
+        b_edot[k] = info.edot
+        b_s[k] = info.s
+        b_Fx[k] = info.Fx
+        b_smin[k] = info.sigma_min
+        b_reg[k] = info.regularized
         if f is not None:
-            buf["f"][k] = f
+            b_f[k] = f
             if trans_rows:
-                buf["f_world"][k, trans_axes] = -plant.Kf * f[trans_rows]
-        if k == n - 1:
+                b_fw[k, trans_axes] = -plant.Kf * f[trans_rows]
+        if k == last:
             break
         for j in range(sub):
-            q, v = plant.step(t + j * dt, q, v, tau, dt, integ)
+            q, v = step(t + j * dt, q, v, tau, dt, integ)
         if bar is not None:
             bar.update(1)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        vmax = float(np.abs(v).max())
+        if not (vmax <= v_max) or not math.isfinite(float(q.sum())):
             status = "diverged"
-            message = f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: non-finite state"
-            k += 1
-            break
-        vmax = float(np.max(np.abs(v)))
-        if vmax > settings.v_max:
-            status = "diverged"
-            message = (
-                f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: |v| = {vmax:.3g} rad/s "
-                f"exceeds v_max = {settings.v_max:g}"
+            what = (
+                "non-finite state"
+                if not math.isfinite(vmax) or not math.isfinite(float(q.sum()))
+                else (f"|v| = {vmax:.3g} rad/s exceeds v_max = {v_max:g}")
             )
+            message = f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: {what}"
             k += 1
             break
     if bar is not None:

@@ -45,7 +45,8 @@ record is flagged ``regularized`` and never holds NaN or inf.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -68,17 +69,24 @@ class Task:
         axes: the selected axis names, in order, from ``x, y, z, rx, ry, rz``.
         rows: their row indices in the 6-D ``LOCAL_WORLD_ALIGNED`` twist, shape (m,).
         rotational: True if any axis is rotational (then ``x`` is a ``pin.SE3``).
+        index: ``rows`` as a slice when contiguous (a cheaper view), else the array.
     """
 
     name: str
     axes: tuple[str, ...]
     rows: np.ndarray
     rotational: bool
+    index: slice | np.ndarray = field(default=None, compare=False)  # set in __post_init__
 
     @property
     def m(self) -> int:
         """Task dimension m."""
         return len(self.axes)
+
+    def __post_init__(self):
+        r = self.rows
+        index = slice(int(r[0]), int(r[-1]) + 1) if np.all(np.diff(r) == 1) else r
+        object.__setattr__(self, "index", index)
 
     @property
     def translational_rows(self) -> np.ndarray:
@@ -212,22 +220,54 @@ def sigma_min_of(J: np.ndarray) -> float:
     m = J.shape[0]
     if m == 1:
         return float(np.sqrt(J[0] @ J[0]))
-    if m == 2:  # closed form of the smaller eigenvalue of the 2x2 Gram matrix
-        a = J[0] @ J[0]
-        b = J[0] @ J[1]
-        c = J[1] @ J[1]
-        half_tr = 0.5 * (a + c)
-        disc = np.sqrt(max(0.25 * (a - c) ** 2 + b * b, 0.0))
-        return float(np.sqrt(max(half_tr - disc, 0.0)))
-    w = lapack.dsyevd(J @ J.T, compute_v=0)[0]
-    return float(np.sqrt(max(w[0], 0.0)))
+    if m == 2:  # closed form of the smaller eigenvalue of the 2x2 Gram matrix, in plain floats
+        r0, r1 = J.tolist()
+        a = sum(x * x for x in r0)
+        b = sum(x * y for x, y in zip(r0, r1))
+        c = sum(y * y for y in r1)
+        disc = math.sqrt(0.25 * (a - c) ** 2 + b * b)
+        return math.sqrt(max(0.5 * (a + c) - disc, 0.0))
+    w = _dsyevd(J @ J.T, compute_v=0)[0]
+    return math.sqrt(max(float(w[0]), 0.0))
+
+
+_dpotrf, _dpotrs, _dpotri, _dsyevd = lapack.dpotrf, lapack.dpotrs, lapack.dpotri, lapack.dsyevd
 
 
 def _chol_solve(M: np.ndarray, B: np.ndarray) -> np.ndarray:
-    c, info = lapack.dpotrf(M, lower=0, clean=0)
+    c, info = _dpotrf(M, lower=0, clean=0)
     if info != 0:  # pragma: no cover - M is checked positive definite at load time
         return np.linalg.solve(M, B)
-    return lapack.dpotrs(c, B, lower=0)[0]
+    return _dpotrs(c, B, lower=0)[0]
+
+
+def _spd_inverse(A: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive definite matrix (Cholesky solve against the identity)."""
+    n = A.shape[0]
+    eye = _EYES.get(n)
+    if eye is None:
+        eye = _EYES[n] = np.eye(n)
+    return _chol_solve(A, eye)
+
+
+_EYES: dict[int, np.ndarray] = {}
+
+
+_ZEROS: dict[int, np.ndarray] = {}
+
+
+def _zeros(n: int) -> np.ndarray:
+    z = _ZEROS.get(n)
+    if z is None:
+        z = _ZEROS[n] = np.zeros(n)
+    return z
+
+
+def J_rows_len(rows: slice | np.ndarray) -> int:
+    """Number of task rows selected by ``rows`` (a slice or an index array)."""
+    if isinstance(rows, slice):
+        return rows.stop - rows.start
+    return len(rows)
 
 
 def core_terms(
@@ -241,15 +281,18 @@ def core_terms(
     damping: float,
     with_cx: bool = False,
     force_general: bool = False,
+    square_form: bool = False,
 ) -> tuple:
     """The per-step core shared by :func:`compute` and the controllers (no record built).
 
     Returns:
         ``(J, Jdot_v, Dx, Jbar, hx, Cx, sigma_min, eps)``; ``Cx`` is None unless ``with_cx``.
         ``data.oMf[frame_id]`` holds the frame placement, ``data.M`` and ``data.nle`` the
-        joint-space terms, afterwards.
+        joint-space terms, afterwards. ``rows`` may be a slice (see :attr:`Task.index`).
+        A square, non-singular J uses the paper's forms when ``with_cx`` or ``square_form``
+        (they need J^-1 anyway), the general ones otherwise; both agree to rounding.
     """
-    m = rows.shape[0]
+    m = J_rows_len(rows)
     nv = model.nv
     pin.computeAllTerms(model, data, q, v)
     pin.updateFramePlacement(model, data, frame_id)
@@ -261,26 +304,26 @@ def core_terms(
         C = pin.computeCoriolisMatrix(model, data, q, v)
     else:
         J = pin.getFrameJacobian(model, data, frame_id, LWA)[rows]
-        pin.forwardKinematics(model, data, q, v, np.zeros(nv))
+        pin.forwardKinematics(model, data, q, v, _zeros(nv))
         Jdot_v = pin.getFrameClassicalAcceleration(model, data, frame_id, LWA).vector[rows]
     M = data.M
     smin = sigma_min_of(J)
     eps = 0.0
-    if m == nv and smin >= sigma_threshold and not force_general:
+    if m == nv and smin >= sigma_threshold and (with_cx or square_form) and not force_general:
         # square, non-singular J: the paper's forms (after eq. 6)
         Jinv = np.linalg.inv(J)
         Dx = Jinv.T @ M @ Jinv
         Jbar = Jinv
         Cx = Jinv.T @ (C - M @ Jinv @ dJ) @ Jinv if with_cx else None
     else:
+        # general form (equal to the square one for an invertible J): Dx = (J D^-1 J^T)^-1
         Minv_JT = _chol_solve(M, J.T.copy())  # D^-1 J^T, (nv, m)
         Lam_inv = J @ Minv_JT
         if smin < sigma_threshold:
-            tr = np.trace(Lam_inv)
+            tr = float(np.trace(Lam_inv))
             eps = max(damping**2 * (1.0 - (smin / sigma_threshold) ** 2) * tr / m, 1e-12 * tr)
             Lam_inv = Lam_inv + eps * np.eye(m)
-        Dx = _chol_solve(Lam_inv, np.eye(m))
-        Dx = 0.5 * (Dx + Dx.T)
+        Dx = _spd_inverse(Lam_inv)
         Jbar = Minv_JT @ Dx
         Cx = Jbar.T @ C @ Jbar - Dx @ dJ @ Jbar if with_cx else None
     hx = Jbar.T @ data.nle - Dx @ Jdot_v
@@ -314,7 +357,7 @@ def compute(
         force_general: use the general (redundant) formulas even for a square J.
     """
     J, Jdot_v, Dx, Jbar, hx, Cx, smin, eps = core_terms(
-        model, data, frame_id, task.rows, q, v, sigma_threshold, damping, with_cx, force_general
+        model, data, frame_id, task.index, q, v, sigma_threshold, damping, with_cx, force_general, square_form=True
     )
     placement = data.oMf[frame_id].copy()
     M = data.M.copy()

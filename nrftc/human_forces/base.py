@@ -77,6 +77,10 @@ class HumanForce(ABC):
         """Upper bound (m,) on |f_i| over all time [N, N m], or None if none is known."""
         return None
 
+    def active(self, t: float) -> bool:
+        """False if f is certainly zero at time t [s] (the plant then skips the Jacobian); True otherwise."""
+        return True
+
     @classmethod
     def from_spec(cls, params: Mapping[str, Any], path: str, *, axes: Sequence[str], **context: Any) -> HumanForce:
         """Validate ``params`` against :attr:`defaults` and construct.

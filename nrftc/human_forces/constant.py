@@ -38,6 +38,10 @@ class ConstantForce(HumanForce):
         self.value = as_vector(value, len(self.axes), join(path, "value"))
         self.t_on, self.t_off = as_window(t_on, t_off, path)
 
+    def active(self, t: float) -> bool:
+        """True inside the window t_on <= t < t_off."""
+        return self.t_on <= t < self.t_off
+
     def force(self, t: float, p: np.ndarray, pdot: np.ndarray) -> np.ndarray:
         """Return f (m,) [N, N m] at ``t`` [s]; ``p`` and ``pdot`` are unused."""
         if t < self.t_on or t >= self.t_off:

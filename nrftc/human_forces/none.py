@@ -23,6 +23,10 @@ class NoForce(HumanForce):
         self.axes = check_axes(axes)
         self._m = len(self.axes)
 
+    def active(self, t: float) -> bool:
+        """Never: f is zero."""
+        return False
+
     def force(self, t: float, p: np.ndarray, pdot: np.ndarray) -> np.ndarray:
         """Return zeros (m,) [N, N m]."""
         return np.zeros(self._m)

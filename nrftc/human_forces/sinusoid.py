@@ -61,6 +61,10 @@ class SinusoidForce(HumanForce):
         self._has_offset = bool(np.any(self.offset != 0.0))
         self._m = m
 
+    def active(self, t: float) -> bool:
+        """True inside the window t_on <= t < t_off."""
+        return self.t_on <= t < self.t_off
+
     def force(self, t: float, p: np.ndarray, pdot: np.ndarray) -> np.ndarray:
         """Return f (m,) [N, N m] at ``t`` [s]; ``p`` and ``pdot`` are unused."""
         if t < self.t_on or t >= self.t_off:

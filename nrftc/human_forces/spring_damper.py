@@ -68,6 +68,10 @@ class SpringDamperForce(HumanForce):
         self._d = self.damping[self._world]
         self._pt = self.target[self._world]
 
+    def active(self, t: float) -> bool:
+        """True inside the window t_on <= t < t_off."""
+        return self.t_on <= t < self.t_off
+
     def force(self, t: float, p: np.ndarray, pdot: np.ndarray) -> np.ndarray:
         """Return f (m,) [N] at ``t`` [s] for ee position ``p`` (3,) [m] and velocity ``pdot`` (3,) [m/s]."""
         out = np.zeros(self._m)

@@ -40,13 +40,13 @@ class SuperTwistingTerm(RobustTerm):
 
     def __init__(self, m: int, dt: float, path: str = "params", **params: Any):
         super().__init__(m, dt, path, **params)
-        self._k1 = self.params["k1"]
+        self._neg_k1 = -self.params["k1"]
         self._k2dt = self.params["k2"] * self.dt
         self.z = np.zeros(self.m)
 
     def compute(self, s, g):
         sg = np.sign(s)
-        u = -self._k1 * np.sqrt(np.abs(s)) * sg - self.z  # eq. (29), uses z_k
+        u = self._neg_k1 * np.sqrt(np.abs(s)) * sg - self.z  # eq. (29), uses z_k
         self.z = self.z + self._k2dt * sg  # z_{k+1} = z_k + k2 sgn(s_k) dt
         return u
 

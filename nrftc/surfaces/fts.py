@@ -19,14 +19,16 @@ class FTSSurface(SlidingSurface):
     as ``e -> 0`` while ``edot != 0``. This is the singularity for which the paper
     leaves FTSMC out of its comparison (its text words it as a fractional power of a
     negative error). :meth:`evaluate` raises :class:`SingularityError` instead of
-    returning inf/NaN or an absurd value: when ``e_i = 0`` with ``edot_i != 0``, or
-    when ``|a_eq_i|`` exceeds ``singular_limit``.
+    returning inf/NaN or an absurd value: when ``|e_i| <= e_eps`` (the error is at
+    numerical zero) with ``edot_i != 0``, or when ``|a_eq_i|`` exceeds ``singular_limit``.
 
     Parameters:
         sigma3, sigma4: (m,) > 0 (the paper gives no values; defaults 5 and 1).
         phi1: >= 1 (default 1).
         alpha2, beta2: positive odd integers, 0 < alpha2/beta2 < 1 (default 5, 7).
-        singular_limit: |a_eq| [m/s^2] above which the law is declared singular (default 1e6).
+        singular_limit: |a_eq| [m/s^2] above which the law is declared singular (default 1e4, about
+            1000 g: far beyond what an arm can follow).
+        e_eps: |e| [m] at or below which e counts as zero (default 1e-9: below any sensor's resolution).
     """
 
     name = "fts"
@@ -37,7 +39,8 @@ class FTSSurface(SlidingSurface):
         "phi1": 1.0,
         "alpha2": 5,
         "beta2": 7,
-        "singular_limit": 1e6,
+        "singular_limit": 1e4,
+        "e_eps": 1e-9,
     }
 
     @classmethod
@@ -53,6 +56,7 @@ class FTSSurface(SlidingSurface):
             "alpha2": a,
             "beta2": b,
             "singular_limit": as_float(params["singular_limit"], f"{path}.singular_limit", gt=0),
+            "e_eps": as_float(params["e_eps"], f"{path}.e_eps", ge=0),
         }
 
     def __init__(self, m: int, path: str = "params", **params: Any):
@@ -66,11 +70,11 @@ class FTSSurface(SlidingSurface):
         sg = np.sign(e)
         s = edot + P["sigma3"] * ae**phi1 * sg + P["sigma4"] * ae**p * sg  # eq. (11)
         moving = edot != 0.0
-        at_zero = (ae == 0.0) & moving
+        at_zero = (ae <= P["e_eps"]) & moving
         if np.any(at_zero):
             i = int(np.flatnonzero(at_zero)[0])
             raise SingularityError(
-                f"FTSMC surface (eq. 11) is singular on axis {i}: e = 0 with edot = {edot[i]:.4g}, "
+                f"FTSMC surface (eq. 11) is singular on axis {i}: e = {e[i]:.3g} (at zero) with edot = {edot[i]:.4g}, "
                 f"so |e|^(alpha2/beta2 - 1) = |e|^({p - 1:.3f}) is unbounded"
             )
         with np.errstate(divide="ignore"):

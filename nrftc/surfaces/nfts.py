@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -59,21 +60,28 @@ class NFTSSurface(SlidingSurface):
     def __init__(self, m: int, path: str = "params", **params: Any):
         super().__init__(m, path, **params)
         P = self.params
-        self._p = P["gamma"] / P["iota"]
-        self._l1 = P["lambda1"]
-        self._l2 = P["lambda2"]
-        self._inv_l2p = 1.0 / (P["lambda2"] * self._p)
-        self._l2p = P["lambda2"] * self._p
-        self._l1phi = P["lambda1"] * P["phi"]
+        p = P["gamma"] / P["iota"]
+        self._p = p
+        # per-axis constants as plain floats: the per-step math below runs in Python floats,
+        # which for the small m of a task (2-6) is faster than numpy's per-call overhead
+        self._axes = [
+            (float(l1), float(l2), float(l2) * p, float(l1) * P["phi"], 1.0 / (float(l2) * p))
+            for l1, l2 in zip(P["lambda1"], P["lambda2"])
+        ]
+        self._phim1 = P["phi"] - 1.0
+        self._pm1 = p - 1.0
+        self._2mp = 2.0 - p
 
     def evaluate(self, e, edot):
-        p, phi = self._p, self.params["phi"]
-        ae = np.abs(e)
-        ad = np.abs(edot)
-        se = np.sign(e)
-        sd = np.sign(edot)
-        ae_phi1 = ae ** (phi - 1.0)
-        s = e + self._l1 * ae_phi1 * ae * se + self._l2 * ad**p * sd  # eq. (12)
-        a_eq = -self._inv_l2p * (1.0 + self._l1phi * ae_phi1) * ad ** (2.0 - p) * sd  # eq. (15), bracket
-        g = self._l2p * ad ** (p - 1.0)  # eq. (13)
-        return s, a_eq, g
+        phim1, pm1, twomp = self._phim1, self._pm1, self._2mp
+        s, a_eq, g = [], [], []
+        for ei, di, (l1, l2, l2p, l1phi, inv_l2p) in zip(e.tolist(), edot.tolist(), self._axes):
+            ae_phim1 = abs(ei) ** phim1  # |e|^(phi-1)
+            ad = abs(di)
+            ad_pm1 = ad**pm1  # |edot|^(p-1)
+            # eq. (12): e + lambda1 |e|^phi sgn(e) + lambda2 |edot|^p sgn(edot)
+            s.append(ei + l1 * ae_phim1 * ei + l2 * ad_pm1 * di)
+            # eq. (15), bracket: -(1/(lambda2 p)) (1 + lambda1 phi |e|^(phi-1)) |edot|^(2-p) sgn(edot)
+            a_eq.append(-inv_l2p * (1.0 + l1phi * ae_phim1) * math.copysign(ad**twomp, di) if di else 0.0)
+            g.append(l2p * ad_pm1)  # eq. (13)
+        return np.array(s), np.array(a_eq), np.array(g)
