@@ -16,8 +16,12 @@ Choices (each reported to the user by :func:`default_config`'s notes):
   paper's 5.6 vs 5.5 margin);
 * joint disturbance: the paper's ``a_i sin(qdot_i)``, with a_i = 1 rad/s^2 x D_ii(q0)
   (scaled by each joint's inertia, so that it means the same on a light and a heavy arm);
-* controllers: NRFTC with the paper's gains and ``bound`` force compensation, against
-  the LSMC baseline of eq. (32) with the paper's gains;
+* controllers: NRFTC and the LSMC baseline of eq. (32), with gains that travel (see
+  :func:`travelling_gains`): NRFTC's gains act on accelerations (every term is multiplied
+  by Dx), so the paper's values are kept unless the estimated bound L on the derivative of
+  the lumped uncertainty asks for more (super-twisting: k2 >= 1.1 L, k1 >= 1.5 sqrt(L));
+  LSMC's Kp, k1'', k2'' are forces, so they are scaled per task axis by Dx_ii(q0) over the
+  paper arm's mean task inertia, keeping the paper's gains per unit inertia;
 * sim: 10 s, RK4 at 1 ms, control at 1 kHz.
 """
 
@@ -62,6 +66,80 @@ def _best_start(robot: Robot, n: int = 400, seed: int = 0) -> np.ndarray:
         if s > best_s:
             best_q, best_s = q, s
     return best_q
+
+
+PAPER_LENGTHS = (0.5, 0.5)  # [m], urdf/two_link_planar.urdf (urdf/README.md)
+PAPER_MASS = 10.0  # [kg] per link
+PAPER_Q0 = (-0.7954, 1.5908)  # [rad], x(0) = (0.7, 0) with q2 > 0
+
+
+def paper_task_inertia() -> np.ndarray:
+    """Diagonal of the reference two-link arm's task inertia Dx (2,) [kg] at the paper's start x(0) = (0.7, 0).
+
+    Closed form of the uniform-rod arm of ``urdf/two_link_planar.urdf``: the inertia the paper's
+    force-level LSMC gains were tuned for.
+    """
+    l1, l2 = PAPER_LENGTHS
+    m = PAPER_MASS
+    lc, izz = l1 / 2, m * l1**2 / 12
+    q1, q2 = PAPER_Q0
+    c2 = math.cos(q2)
+    d11 = m * lc**2 + izz + m * (l1**2 + lc**2 + 2 * l1 * lc * c2) + izz
+    d12 = m * (lc**2 + l1 * lc * c2) + izz
+    d22 = m * lc**2 + izz
+    D = np.array([[d11, d12], [d12, d22]])
+    s1, c1 = math.sin(q1), math.cos(q1)
+    s12, c12 = math.sin(q1 + q2), math.cos(q1 + q2)
+    J = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+    Ji = np.linalg.inv(J)
+    return np.diag(Ji.T @ D @ Ji)
+
+
+def travelling_gains(
+    robot: Robot,
+    q0: np.ndarray,
+    force_rate: float,
+    dist_amplitude: np.ndarray,
+    acc_bound: float,
+    force_axes: list[int] | None = None,
+) -> tuple[dict, dict, list[str]]:
+    """Gains for an arm other than the paper's: ``(nrftc_params, lsmc_params, notes)``.
+
+    Args:
+        robot: the arm (its task).
+        q0: the start configuration.
+        force_rate: bound on |df/dt| of the human force [N/s].
+        dist_amplitude: joint disturbance amplitudes a (nv,) [N m] of ``a sin(qdot)``.
+        acc_bound: bound on the joint accelerations of the motion [rad/s^2].
+        force_axes: task axes the human force acts on (default: all).
+    """
+    if force_axes is None:
+        force_axes = list(range(robot.task.m))
+    td = robot.task_dynamics(q0, np.zeros(robot.nv), with_cx=False)
+    dx_diag = np.diag(td.Dx)
+    ref = float(np.mean(paper_task_inertia()))
+    scale = dx_diag / ref
+    # lumped uncertainty Delta = Dx^-1 (Jbar^T tau_d - Kf f~) [m/s^2]; its rate:
+    lam_inv = np.linalg.inv(td.Dx)
+    # Jbar^T = Dx J D^-1, so Dx^-1 Jbar^T tau_d = J D^-1 tau_d; d(tau_d)/dt = a cos(qdot) qddot
+    JMinv = td.J @ np.linalg.inv(td.M)
+    L = float(
+        np.linalg.norm(JMinv * dist_amplitude, 2) * acc_bound + np.linalg.norm(lam_inv[:, force_axes], 2) * force_rate
+    )
+    k2 = max(11.0, 1.1 * L)
+    k1 = max(9.0, 1.5 * math.sqrt(L))
+    nrftc = {"k1": round(k1, 3), "k2": round(k2, 3)}
+    lsmc = {
+        "Kp": np.round(150.0 * scale, 3).tolist(),
+        "k1pp": np.round(9.0 * scale, 3).tolist(),
+        "k2pp": np.round(25.0 * scale, 3).tolist(),
+    }
+    notes = [
+        f"gains: estimated |dDelta/dt| <= L = {L:.3g} m/s^3 -> NRFTC k1 = {k1:.3g}, k2 = {k2:.3g} "
+        "(paper: 9, 11; super-twisting needs k2 > L)",
+        f"gains: LSMC Kp, k1'', k2'' = paper's x Dx_ii / {ref:.3g} kg = {np.round(scale, 3).tolist()}",
+    ]
+    return nrftc, lsmc, notes
 
 
 def default_config(urdf: str, ee_frame: str | None = None, task: Any = None) -> tuple[dict, list[str]]:
@@ -118,6 +196,14 @@ def default_config(urdf: str, ee_frame: str | None = None, task: Any = None) -> 
     m = robot.task.m
     amplitude = [famp if i < 2 else 0.0 for i in range(m)]
     f_bar = [round(1.02 * a, 4) for a in amplitude]
+    nparams, lparams, gain_notes = travelling_gains(
+        robot,
+        q0,
+        force_rate=famp * 5.0,
+        dist_amplitude=np.array(amp_dist),
+        acc_bound=math.pi**2 * radius * 10,
+        force_axes=[0, 1],
+    )
     notes += [
         f"start: q0 = {np.round(q0, 3).tolist()} (best-conditioned of 400 seeded samples), "
         f"end-effector at {np.round(p0.translation, 3).tolist()} m",
@@ -125,7 +211,8 @@ def default_config(urdf: str, ee_frame: str | None = None, task: Any = None) -> 
         f"human force: paper's sinusoid on {list(robot.task.axes[:2])}, amplitude {famp:g} N from t = 4 s; "
         f"f_bar = {f_bar[:2]}",
         f"disturbance: a_i sin(qdot_i) with a = {amp_dist} N m (1 rad/s^2 x D_ii(q0))",
-        "controllers: NRFTC (paper's gains) vs LSMC (eq. 32, paper's gains); 10 s, RK4 1 ms, control 1 kHz",
+        "controllers: NRFTC vs LSMC (eq. 32); 10 s, RK4 1 ms, control 1 kHz",
+        *gain_notes,
     ]
     config = {
         "name": f"{robot.name}-default",
@@ -156,9 +243,9 @@ def default_config(urdf: str, ee_frame: str | None = None, task: Any = None) -> 
                 "surface": "nfts",
                 "robust": "super_twisting",
                 "force_compensation": "bound",
-                "params": {"f_bar": f_bar},
+                "params": {"f_bar": f_bar, **nparams},
             },
-            {"name": "LSMC", "law": "lsmc", "force_compensation": "none"},
+            {"name": "LSMC", "law": "lsmc", "force_compensation": "none", "params": lparams},
         ],
     }
     if robot.task.rotational:
