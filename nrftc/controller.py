@@ -36,11 +36,15 @@ class StepInfo:
 
 
 class NullSpacePosture:
-    """Posture PD torque ``tau_0 = kp (q_posture - q) - kd v``, applied through ``I - J^T Jbar^T``.
+    """Posture PD torque ``tau_0 = D(q) (kp (q_posture - q) - kd v)``, applied through ``I - J^T Jbar^T``.
+
+    The gains act on accelerations (the PD is weighted by the joint inertia D), so the same
+    values suit a heavy shoulder and a light wrist, and arms of any size: an unweighted PD
+    with gains tuned for the shoulder makes a light wrist's discrete loop unstable.
 
     Args:
         model: the controller's model.
-        kp: stiffness (nv,) [N m/rad], >= 0; kd: damping (nv,) [N m s/rad], >= 0.
+        kp: stiffness (nv,) [1/s^2], >= 0; kd: damping (nv,) [1/s], >= 0 (default 2 sqrt(kp): critical).
         posture: the posture q (nq,).
     """
 
@@ -50,9 +54,9 @@ class NullSpacePosture:
         self.kd = kd
         self.posture = posture
 
-    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """tau_0 (nv,) [N m] before projection."""
-        return self.kp * pin.difference(self.model, q, self.posture) - self.kd * v
+    def torque(self, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> np.ndarray:
+        """tau_0 (nv,) [N m] before projection, for the joint inertia M (nv, nv) at q."""
+        return M @ (self.kp * pin.difference(self.model, q, self.posture) - self.kd * v)
 
 
 class Controller:
@@ -145,7 +149,7 @@ class Controller:
             Fx = Fx + Ff
         tau = J.T @ Fx
         if self.null_space is not None:
-            tau0 = self.null_space.torque(q, v)
+            tau0 = self.null_space.torque(q, v, self._data.M)
             tau = tau + tau0 - J.T @ (Jbar.T @ tau0)  # (I - J^T Jbar^T) tau_0
         last = self.last
         last.e, last.edot, last.s, last.Fx = e, edot, s, Fx
