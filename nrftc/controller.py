@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigError, check_keys
+from .exceptions import ConfigError, UnknownName, _suggest, check_keys
 from .force_compensation import FORCE_COMPENSATION, ForceCompensation
 from .laws import ControlLaw, law_class
 from .params import as_float, as_vector
@@ -36,7 +36,10 @@ class StepInfo:
 
 
 class NullSpacePosture:
-    """Posture PD torque ``tau_0 = D(q) (kp (q_posture - q) - kd v)``, applied through ``I - J^T Jbar^T``.
+    """Posture torque ``tau_0 = D(q) (kp (q_posture - q) - kd v) + C v + G``, applied through ``I - J^T Jbar^T``.
+
+    The ``C v + G`` part compensates the bias forces in the null space (the task force already
+    compensates their task part), so the posture does not sag under gravity.
 
     The gains act on accelerations (the PD is weighted by the joint inertia D), so the same
     values suit a heavy shoulder and a light wrist, and arms of any size: an unweighted PD
@@ -54,9 +57,9 @@ class NullSpacePosture:
         self.kd = kd
         self.posture = posture
 
-    def torque(self, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> np.ndarray:
-        """tau_0 (nv,) [N m] before projection, for the joint inertia M (nv, nv) at q."""
-        return M @ (self.kp * pin.difference(self.model, q, self.posture) - self.kd * v)
+    def torque(self, q: np.ndarray, v: np.ndarray, M: np.ndarray, nle: np.ndarray) -> np.ndarray:
+        """tau_0 (nv,) [N m] before projection, for the joint inertia M (nv, nv) and ``C v + G`` (nv,) at (q, v)."""
+        return M @ (self.kp * pin.difference(self.model, q, self.posture) - self.kd * v) + nle
 
 
 class Controller:
@@ -149,7 +152,7 @@ class Controller:
             Fx = Fx + Ff
         tau = J.T @ Fx
         if self.null_space is not None:
-            tau0 = self.null_space.torque(q, v, self._data.M)
+            tau0 = self.null_space.torque(q, v, self._data.M, self._data.nle)
             tau = tau + tau0 - J.T @ (Jbar.T @ tau0)  # (I - J^T Jbar^T) tau_0
         last = self.last
         last.e, last.edot, last.s, last.Fx = e, edot, s, Fx
@@ -194,12 +197,12 @@ def build_controller(
     surface, robust = spec.get("surface"), spec.get("robust")
     try:
         accepted = cls.parameter_names(surface, robust)
+    except UnknownName as err:
+        raise UnknownName(f"{path}.{err.path}", err.value, err.kind, err.known) from None
     except ConfigError as err:
         raise ConfigError(f"{path}.{err.path}", err.value, err.expected) from None
     fc_kind = spec.get("force_compensation", "none")
     if fc_kind not in FORCE_COMPENSATION:
-        from .exceptions import UnknownName
-
         raise UnknownName(f"{path}.force_compensation", fc_kind, "force compensation", sorted(FORCE_COMPENSATION))
     fc_params = FORCE_COMPENSATION[fc_kind][1]
     params = spec.get("params") or {}
@@ -209,8 +212,6 @@ def build_controller(
     valid = {**accepted, **fc_params}
     for key in params:
         if key not in valid:
-            from .exceptions import _suggest
-
             raise ConfigError(
                 f"{ppath}.{key}",
                 params[key],

@@ -123,7 +123,7 @@ class HandWritten:
         tau = J.T @ Fx
         if self.ns is not None:
             kp, kd, post = self.ns
-            tau0 = data.M @ (kp * pin.difference(model, q, post) - kd * v)
+            tau0 = data.M @ (kp * pin.difference(model, q, post) - kd * v) + data.nle
             tau = tau + tau0 - J.T @ (Jbar.T @ tau0)
         return tau
 

@@ -73,6 +73,8 @@ class NFTSSurface(SlidingSurface):
         self._2mp = 2.0 - p
 
     def evaluate(self, e, edot):
+        if len(e) != self.m or len(edot) != self.m:
+            raise ValueError(f"nfts surface: e and edot must have {self.m} entries, got {len(e)} and {len(edot)}")
         phim1, pm1, twomp = self._phim1, self._pm1, self._2mp
         s, a_eq, g = [], [], []
         for ei, di, (l1, l2, l2p, l1phi, inv_l2p) in zip(e.tolist(), edot.tolist(), self._axes):
