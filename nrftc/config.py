@@ -555,8 +555,6 @@ def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
     out["settling_tol"] = as_float(out["settling_tol"], "output.settling_tol", gt=0)
     out["chattering_cutoff"] = as_float(out["chattering_cutoff"], "output.chattering_cutoff", gt=0)
     out["fps"] = as_int(out["fps"], "output.fps", ge=1)
-    if out["transient"] >= T:
-        raise ConfigError("output.transient", out["transient"], f"must be shorter than sim.T = {T:g} s")
     resolved["output"] = out
     if not math.isfinite(T):  # pragma: no cover
         raise ConfigError("sim.T", T, "must be finite")

@@ -89,9 +89,8 @@ def compute_metrics(
     dt = float(t[1] - t[0])
     T = float(t[-1] - t[0])
     after = t >= transient
-    if not after.any():
-        after = np.zeros(n, bool)
-        after[-1] = True
+    if not after.any():  # a run shorter than the transient window: use its last 10 %
+        after = t >= t[0] + 0.9 * (t[-1] - t[0])
     out["axes"] = list(task_axes)
     out["rms"] = np.sqrt(np.mean(e**2, axis=0)).tolist()
     out["mean_abs"] = np.mean(np.abs(e), axis=0).tolist()
