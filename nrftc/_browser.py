@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .exceptions import NrftcError
+from .meshcat_playback import PlaybackError
 
 #: Executable names tried in order by :func:`find_browser` (after ``$NRFTC_BROWSER``).
 BROWSER_NAMES: tuple[str, ...] = (
@@ -76,7 +76,7 @@ _SETTLE_JS = (
 )
 
 
-class BrowserError(NrftcError, RuntimeError):
+class BrowserError(PlaybackError):
     """The headless browser could not be started or did not answer in time."""
 
 
@@ -306,7 +306,7 @@ class Browser:
         ready = self.evaluate(ready_js) if ready_js else None
         if settle_frames > 0:
             self.evaluate(_SETTLE_JS.replace("{n}", str(int(settle_frames))))
-        png = base64.b64decode(self._call("Page.captureScreenshot", session=True, format="png")["data"])
+        png = self.screenshot()
         requests, console = [], []
         for event in self._events:
             method, params = event.get("method"), event.get("params", {})
@@ -322,6 +322,10 @@ class Browser:
                 )
         self._events.clear()
         return PageCapture(png=png, requests=tuple(requests), console=tuple(console), ready=ready)
+
+    def screenshot(self) -> bytes:
+        """Return a PNG of the current page (viewport size) without reloading it."""
+        return base64.b64decode(self._call("Page.captureScreenshot", session=True, format="png")["data"])
 
     def close(self) -> None:
         """Close the browser and remove its temporary profile (idempotent)."""

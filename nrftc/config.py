@@ -75,6 +75,28 @@ OUTPUT_DEFAULTS: dict[str, Any] = {
 }
 
 
+def _safe_loader():
+    """PyYAML's SafeLoader, also reading YAML 1.2 floats such as ``1e-3`` (YAML 1.1 needs ``1.0e-3``)."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+        list("-+0123456789"),
+    )
+    return Loader
+
+
+def safe_load(text: str):
+    """Parse YAML text with the safe loader of :func:`_safe_loader`."""
+    import yaml
+
+    return yaml.load(text, Loader=_safe_loader())
+
+
 def load_yaml(path: str | os.PathLike) -> dict:
     """Read a YAML file with the safe loader.
 
@@ -88,7 +110,7 @@ def load_yaml(path: str | os.PathLike) -> dict:
         raise ConfigError("<file>", str(p), "no such config file")
     try:
         with p.open("r", encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
+            data = yaml.load(fh, Loader=_safe_loader())
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -140,7 +162,7 @@ def apply_overrides(config: dict, overrides: Sequence[str]) -> dict:
         key, raw = item.split("=", 1)
         parts = _split_path(key)
         try:
-            value = yaml.safe_load(raw) if raw.strip() else None
+            value = safe_load(raw) if raw.strip() else None
         except yaml.YAMLError:
             value = raw
         node: Any = out
@@ -359,8 +381,7 @@ def _start_state(spec: Mapping, robot, path: str) -> tuple[np.ndarray, np.ndarra
             q0 = robot.ik(target, seed, elbow=elbow_sign, elbow_joint=ej)
         except IKError as err:
             raise ConfigError(f"{path}.x0", x0, str(err)) from None
-        resolved["x0"] = spec["x0"]
-        resolved["q0_solved"] = q0.tolist()
+        resolved["q0"] = q0.tolist()  # the IK solution for x0, so that the resolved config reruns exactly
     else:
         q0 = spec.get("q0")
         q0 = robot.neutral() if q0 is None else as_vector(q0, robot.nq, f"{path}.q0", broadcast=False)
@@ -439,16 +460,27 @@ def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
     ee = rspec.get("ee_frame")
     if ee is not None and not isinstance(ee, str):
         raise ConfigError("robot.ee_frame", ee, "expected a frame name")
-    robot = load_robot(
-        urdf,
-        ee_frame=ee,
-        task=task,
-        gravity=gravity,
-        locked_joints=locked,
-        package_dirs=pkg,
-        sigma_threshold=thr,
-        damping=damp,
-    )
+    from .exceptions import FrameNotFound, JointNotFound, RobotNotFound, URDFError
+
+    try:
+        robot = load_robot(
+            urdf,
+            ee_frame=ee,
+            task=task,
+            gravity=gravity,
+            locked_joints=locked,
+            package_dirs=pkg,
+            sigma_threshold=thr,
+            damping=damp,
+        )
+    except FrameNotFound as err:
+        raise ConfigError("robot.ee_frame", ee, err.message) from None
+    except JointNotFound as err:
+        raise ConfigError("robot.locked_joints", locked, err.message) from None
+    except (RobotNotFound, URDFError) as err:
+        raise ConfigError("robot.urdf", rspec["urdf"], str(err)) from None
+    except TaskError as err:
+        raise ConfigError("robot.task", task, str(err)) from None
     plant_model, me = _apply_model_error(robot, rspec.get("model_error"), "robot.model_error")
     resolved["robot"] = {
         "urdf": urdf,

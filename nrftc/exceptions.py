@@ -119,11 +119,18 @@ class ConfigError(NrftcError, ValueError):
         self.expected = expected
         self.source = source
         where = f"{source}: " if source else ""
-        super().__init__(f"{where}{path} = {value!r}: {expected}")
+        shown = repr(value)
+        if len(shown) > 80:
+            shown = shown[:77] + "..."
+        super().__init__(f"{where}{path} = {shown}: {expected}")
 
     def with_source(self, source: str) -> ConfigError:
-        """Return a copy that also names the file the value came from."""
-        return ConfigError(self.path, self.value, self.expected, source)
+        """Return a copy (of the same type) that also names the file the value came from."""
+        new = type(self).__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.source = source
+        Exception.__init__(new, f"{source}: {self.args[0]}" if not self.source else self.args[0])
+        return new
 
 
 class UnknownName(ConfigError, KeyError):
@@ -141,9 +148,6 @@ class UnknownName(ConfigError, KeyError):
 
     def __str__(self) -> str:
         return self.args[0]
-
-    def with_source(self, source: str) -> UnknownName:
-        return UnknownName(self.path, self.value, self.kind, self.known, source)
 
 
 class ParameterError(ConfigError):

@@ -18,6 +18,10 @@ Scene (MeshCat paths under ``/meshcat/nrftc/<controller>``):
   world placement (position + quaternion); its child ``mesh`` holds the
   geometry and a *static* transform with the mesh scale, because MeshCat
   animation tracks of a transform carry only position and orientation.
+  Geometry is loaded by pinocchio's ``MeshcatVisualizer``, except that .dae
+  meshes are sent as the triangles pinocchio already loaded (MeshCat's own
+  COLLADA merge loses parts of multi-material files; those triangles carry
+  the mesh scale already, so their static transform is the identity).
 * ``desired_path`` (green line, all of ``p_des``), ``actual_path`` (red line,
   all of ``p_ee``), ``desired_point`` (green sphere at ``p_des(t)``).
 * ``force``: the human force on the robot as a yellow arrow whose tail sits at
@@ -41,6 +45,26 @@ track that shows it only during its own time slot (live: the copies are
 shown in turn). With ``side_by_side=True`` all play at once as copies offset
 by ``k * offset`` (default: ``2.2 * reach`` along the screen's right
 direction), each labelled.
+
+View: MeshCat's orbit camera always looks at the display origin with display
++z up, so the node ``/meshcat/nrftc`` (and MeshCat's ``/Grid`` and ``/Axes``)
+carries a rigid "display transform" taking the scene centre to the origin and
+the robot's up direction (against ``model.gravity``) to +z. The camera looks
+along the normal of the motion plane when the motion is planar (the two-link
+arm is seen face-on), else from an oblique view, at a distance that frames
+everything drawn. World quantities (logs, ``meta["camera"]``) stay in the
+robot's world frame.
+
+HTML file: the viewer script, then ``<script type="application/json"
+id="nrftc-meta">`` (duration, controllers, offsets, camera, ...) and
+``<script type="application/octet-stream" id="nrftc-commands"
+data-encoding="gzip">``: base64 of gzip of the MeshCat commands, each as a
+little-endian uint32 length followed by the msgpack bytes MeshCat's server
+would send. :func:`read_playback_html` decodes both. The commands are what
+MeshCat's own ``static_html()`` would embed (its scene tree keeps per node the
+last ``set_object``, the ``set_property`` calls since, the last
+``set_transform`` and the animation), recorded in process so no server is
+needed; the animation comes last, after the geometry it drives.
 """
 
 from __future__ import annotations
@@ -494,15 +518,18 @@ def _view_direction(points: np.ndarray, up: np.ndarray) -> np.ndarray:
 MIN_ASPECT = 1.2
 
 
-def _fit_distance(rel: np.ndarray, direction: np.ndarray, up: np.ndarray) -> float:
-    """Camera distance [m] along ``direction`` at which points ``rel`` (M, 3) around the target fit."""
+def _fit_distance(rel: np.ndarray, direction: np.ndarray, up: np.ndarray, pad: float = 0.0) -> float:
+    """Camera distance [m] along ``direction`` at which points ``rel`` (M, 3) around the target fit.
+
+    ``pad`` [m] is added around every point (bodies are drawn around their origins).
+    """
     right = np.cross(up, direction)
     if np.linalg.norm(right) < 1e-6:
         right = np.cross(np.eye(3)[int(np.argmin(np.abs(direction)))], direction)
     right = _unit(right)
     cam_up = np.cross(direction, right)
     tan_v = math.tan(math.radians(CAMERA_FOV_DEG / 2.0))
-    x, y, z = np.abs(rel @ right), np.abs(rel @ cam_up), rel @ direction
+    x, y, z = np.abs(rel @ right) + pad, np.abs(rel @ cam_up) + pad, rel @ direction
     need = np.maximum(y / tan_v, x / (tan_v * MIN_ASPECT)) + z
     return float(max(need.max() * 1.1, 1e-3))
 
@@ -559,7 +586,9 @@ def _layout(
     pts = np.concatenate(pts)
     centre = (pts.min(axis=0) + pts.max(axis=0)) / 2.0
     camera = _Camera(
-        target=centre, position=centre + _fit_distance(pts - centre, direction, up) * direction, up=up
+        target=centre,
+        position=centre + _fit_distance(pts - centre, direction, up, 0.12 * reach) * direction,
+        up=up,
     )
     return _Layout(
         motions=motions,
@@ -646,13 +675,45 @@ def _label_object(text: str, height: float) -> Any:
     return _Sprite()
 
 
-def _make_loader(robot: Any, vis: Visualizer, group: str, slugs: dict[str, str]) -> Any:
-    """A pinocchio MeshcatVisualizer that loads each visual geometry at ``<group>/<slug>/mesh``."""
+def _dae_triangles(geometry_object: Any) -> Any:
+    """The triangles pinocchio (coal/assimp) loaded for a .dae visual, as a MeshCat geometry, or None.
+
+    MeshCat's viewer merges a COLLADA file's meshes itself and, for multi-material
+    files such as the UR meshes, drops or misplaces parts of them; the mesh coal
+    loaded is exact (node transforms and mesh scale already applied), smaller once
+    packed, but single-coloured (``meshColor``).
+    """
+    try:
+        import coal
+        from pinocchio.visualize.meshcat_visualizer import loadMesh
+    except ImportError:
+        return None
+    geom = geometry_object.geometry
+    if not isinstance(geom, coal.BVHModelBase) or geom.num_tris == 0:
+        return None
+    return loadMesh(geom)
+
+
+def _make_loader(robot: Any, vis: Visualizer, group: str, slugs: dict[str, str], cache: dict) -> Any:
+    """A pinocchio MeshcatVisualizer that loads each visual geometry at ``<group>/<slug>/mesh``.
+
+    ``cache`` maps geometry names to the triangle meshes used for .dae files (shared by copies);
+    a name in it means the geometry's vertices already include the mesh scale.
+    """
     from pinocchio.visualize import MeshcatVisualizer
 
     class _Loader(MeshcatVisualizer):
         def getViewerNodeName(self, geometry_object, geometry_type):
             return f"{self.viewerVisualGroupName}/{slugs[geometry_object.name]}/mesh"
+
+        def loadMeshFromFile(self, geometry_object):
+            if Path(geometry_object.meshPath).suffix.lower() == ".dae":
+                name = geometry_object.name
+                if name not in cache:
+                    cache[name] = _dae_triangles(geometry_object)
+                if cache[name] is not None:
+                    return cache[name]
+            return super().loadMeshFromFile(geometry_object)
 
     loader = _Loader(robot.model, None, robot.visual_model)
     loader.initViewer(viewer=vis)
@@ -677,16 +738,21 @@ def _build_scene(vis: Visualizer, robot: Any, lay: _Layout) -> None:
     _send_view(vis, lay.camera)
     slugs = _body_slugs(robot)
     r = lay.reach
+    triangles: dict[str, Any] = {}
     for i, (m, off) in enumerate(zip(lay.motions, lay.offsets, strict=True)):
         vis[_node(m)].set_transform(_translation(off))
-        loader = _make_loader(robot, vis, _node(m, "robot"), slugs)
-        with warnings.catch_warnings():
-            warnings.simplefilter("always")
-            for go in robot.visual_model.geometryObjects:
+        loader = _make_loader(robot, vis, _node(m, "robot"), slugs, triangles)
+        for go in robot.visual_model.geometryObjects:
+            # pinocchio only warns when it cannot load a geometry; pass that on once, naming the robot.
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
                 loader.loadViewerGeometryObject(go, pin.GeometryType.VISUAL)
-                vis[_node(m, "robot", slugs[go.name], "mesh")].set_transform(
-                    np.diag(np.r_[np.asarray(go.meshScale, dtype=float), 1.0])
-                )
+            if i == 0:
+                for w in caught:
+                    warnings.warn(f"{getattr(robot, 'name', '')}: {w.message}", UserWarning, stacklevel=3)
+            prescaled = triangles.get(go.name) is not None
+            scale = np.ones(3) if prescaled else np.asarray(go.meshScale, dtype=float)
+            vis[_node(m, "robot", slugs[go.name], "mesh")].set_transform(np.diag(np.r_[scale, 1.0]))
         vis[_node(m, "actual_path")].set_object(
             mg.Line(mg.PointsGeometry(m.path_actual.T), mg.LineBasicMaterial(color=ACTUAL_COLOR))
         )
@@ -704,7 +770,7 @@ def _build_scene(vis: Visualizer, robot: Any, lay: _Layout) -> None:
                 mg.Cylinder(lay.head_len, radiusTop=0.0, radiusBottom=0.03 * r), material
             )
         if lay.labels:
-            vis[_node(m, "label")].set_object(_label_object(m.name, 0.1 * r))
+            vis[_node(m, "label")].set_object(_label_object(m.name, 0.15 * r))
             vis[_node(m, "label")].set_transform(_translation(1.2 * r * lay.camera.up))
     for i, m in enumerate(lay.motions):
         _send_frame(vis, lay, i, 0)
@@ -1263,7 +1329,11 @@ class _Window:
         self._files: list[Any] = []
         self._socket = None
         self._connect()
-        self.web_url = web_url if web_url is not None else self._request(b"url").decode("utf-8")
+        try:
+            self.web_url = web_url if web_url is not None else self._request(b"url").decode("utf-8")
+        except PlaybackError:
+            self.close()
+            raise
 
     def _connect(self) -> None:
         zmq = self._zmq
@@ -1473,7 +1543,7 @@ def play(
     fps: float = 30.0,
     offset: Sequence[float] | None = None,
     force_scale: float | None = None,
-    wait_for_browser: float = 0.0,
+    wait_for_browser: float | None = None,
 ) -> Visualizer:
     """Play logged motion(s) in a live MeshCat viewer in real time (times ``speed``).
 
@@ -1494,7 +1564,8 @@ def play(
         fps: frame rate of the sent transforms [1/s].
         offset: see :func:`export_html`.
         force_scale: see :func:`export_html`.
-        wait_for_browser: wait up to this long [s] for a browser to connect before playing (0: don't).
+        wait_for_browser: wait up to this long [s] for a browser to connect before playing (0: don't);
+            default: 300 s when this call starts the server (nobody could be watching yet), else 0.
 
     Returns:
         The viewer used (still open; :func:`close_viewer` stops a server started here).
@@ -1510,6 +1581,8 @@ def play(
         force_scale=force_scale,
     )  # fmt: skip
     vis = _live_viewer(viewer)
+    if wait_for_browser is None:
+        wait_for_browser = 300.0 if viewer is None else 0.0
     try:
         _build_scene(vis, robot, lay)
         if wait_for_browser > 0:
@@ -1525,6 +1598,10 @@ def play(
                 break
     except KeyboardInterrupt:
         pass
+    except BaseException:
+        if viewer is None:  # do not leave a server nobody can reach
+            close_viewer(vis)
+        raise
     return vis
 
 
@@ -1630,7 +1707,7 @@ def screenshot_playback(
         The ``nrftc._browser.PageCapture`` (screenshot bytes, requested URLs, console lines).
 
     Raises:
-        nrftc._browser.BrowserError: no browser, or it failed or timed out.
+        nrftc._browser.BrowserError: (a PlaybackError) no browser, or it failed or timed out.
     """
     from ._browser import Browser
 

@@ -79,7 +79,8 @@ def main() -> int:
                 f"| `{c}` | {exp.robot.name} ({exp.robot.nv}) | {exp.robot.task.name} | {name} | {mt['status']} | "
                 f"{g(pe)} | {g(oe)} | {', '.join(g(x) for x in mt.get('rms', []))} | "
                 f"{'never' if st and slow is None else g(slow)} | {g(float(np.mean(mt.get('chattering_tv', [0]))))} | "
-                f"{mt.get('regularized_steps', '-')} | {g(mt.get('sigma_min'))} | {mt.get('joint_limit_violations', '-')} |"
+                f"{mt.get('regularized_steps', '-')} | {g(mt.get('sigma_min'))} | "
+                f"{mt.get('joint_limit_violations', '-')} |"
             )
     L += [
         "",

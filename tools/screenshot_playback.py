@@ -15,7 +15,6 @@ import argparse
 import sys
 from urllib.parse import urlparse
 
-from nrftc._browser import BrowserError
 from nrftc.meshcat_playback import PlaybackError, read_playback_html, screenshot_playback
 
 
@@ -23,7 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("html", help="playback file written by nrftc (export_html / nrftc view --html)")
     parser.add_argument("out", help="PNG to write")
-    parser.add_argument("--time", type=float, default=None, help="animation time to show [s] (default: middle)")
+    parser.add_argument(
+        "--time", type=float, default=None, help="animation time to show [s] (default: middle)"
+    )
     parser.add_argument("--width", type=int, default=1280, help="image width [px]")
     parser.add_argument("--height", type=int, default=720, help="image height [px]")
     parser.add_argument("--browser", default=None, help="browser executable (default: search for Chromium)")
@@ -34,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
         shot = screenshot_playback(
             args.html, args.out, time=t, width=args.width, height=args.height, browser=args.browser
         )
-    except (OSError, PlaybackError, BrowserError) as err:
+    except (OSError, PlaybackError) as err:  # BrowserError is a PlaybackError
         print(f"screenshot_playback: {err}", file=sys.stderr)
         return 1
     remote = [u for u in shot.requests if urlparse(u).scheme not in ("file", "data", "blob", "about")]
