@@ -258,6 +258,21 @@ class Experiment:
             return last[1]
         return self.trajectory.sample(t)[0]
 
+    def simulate(self, controller, *, progress: bool = False):
+        """Run one controller (from :meth:`build_controllers`) on a fresh plant; return its SimulationLog."""
+        from .simulation import simulate
+
+        return simulate(
+            controller,
+            self.make_plant(),
+            self.reference,
+            self.q0,
+            self.v0,
+            self.sim,
+            progress=progress,
+            desired_position=None if self.robot.task.rotational else self.desired_position,
+        )
+
     def make_plant(self):
         """A fresh :class:`~nrftc.simulation.Plant` with the scenario models."""
         from .robot import frame_id

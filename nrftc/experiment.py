@@ -31,7 +31,7 @@ from ._io import atomic_write_text
 from .config import Experiment, apply_overrides, build_experiment, load_experiment
 from .exceptions import NrftcError
 from .metrics import compute_metrics
-from .simulation import SimulationLog, simulate
+from .simulation import SimulationLog
 
 
 class RunDirExists(NrftcError, FileExistsError):
@@ -206,16 +206,7 @@ def run_experiment(
     failures: list[str] = []
     robot = exp.robot
     for ctrl in exp.build_controllers():
-        log = simulate(
-            ctrl,
-            exp.make_plant(),
-            exp.reference,
-            exp.q0,
-            exp.v0,
-            exp.sim,
-            progress=progress,
-            desired_position=None if robot.task.rotational else exp.desired_position,
-        )
+        log = exp.simulate(ctrl, progress=progress)
         logs[ctrl.name] = log
         p = run_dir / f"{ctrl.name}.npz"
         log.save(p)

@@ -20,16 +20,7 @@ def shortened(name: str, T: float, controllers=("NRFTC",)):
 
 
 def run(exp, i=0):
-    ctrl = exp.build_controllers()[i]
-    return simulate(
-        ctrl,
-        exp.make_plant(),
-        exp.reference,
-        exp.q0,
-        exp.v0,
-        exp.sim,
-        desired_position=None if exp.robot.task.rotational else exp.desired_position,
-    )
+    return exp.simulate(exp.build_controllers()[i])
 
 
 @pytest.mark.parametrize("name", ["ur5_circle_pose", "panda_figure8", "z1_position"])

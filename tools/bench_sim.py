@@ -24,7 +24,6 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from nrftc.config import load_experiment  # noqa: E402
-from nrftc.simulation import simulate  # noqa: E402
 
 DEFAULTS = ["configs/paper_table2.yaml", "configs/ur5_circle_pose.yaml", "configs/panda_figure8.yaml"]
 
@@ -43,15 +42,7 @@ def main() -> int:
             for _ in range(args.repeat):
                 ctrl = exp.build_controllers()[i]
                 t0 = time.perf_counter()
-                log = simulate(
-                    ctrl,
-                    exp.make_plant(),
-                    exp.reference,
-                    exp.q0,
-                    exp.v0,
-                    exp.sim,
-                    desired_position=None if exp.robot.task.rotational else exp.desired_position,
-                )
+                log = exp.simulate(ctrl)
                 best = min(best, time.perf_counter() - t0)
             T = float(log.t[-1]) if len(log.t) else 0.0
             steps = max(len(log.t) - 1, 1)

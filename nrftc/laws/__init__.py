@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..exceptions import UnknownName
+from ..registry import lookup, register
 from .base import ControlLaw
 from .lsmc import LSMCLaw
 from .sliding import FTSMCLaw, NRFTCLaw, NTSMCLaw
@@ -15,19 +15,22 @@ LAWS: dict[str, type[ControlLaw]] = {
 }
 
 
-def register_law(name: str, cls: type[ControlLaw]) -> None:
-    """Make ``cls`` usable as ``law: name``."""
-    if not (isinstance(cls, type) and issubclass(cls, ControlLaw)):
-        raise TypeError(f"register_law({name!r}, ...): expected a ControlLaw subclass, got {cls!r}")
-    LAWS[name] = cls
+def register_law(name: str, cls: type[ControlLaw], replace: bool = False) -> None:
+    """Make ``cls`` usable as ``law: name`` in specs and YAML.
+
+    Raises:
+        TypeError: ``cls`` is not a ControlLaw subclass; ValueError: ``name`` is taken and not ``replace``.
+    """
+    register(LAWS, name, cls, ControlLaw, replace)
 
 
 def law_class(name: str, path: str = "law") -> type[ControlLaw]:
-    """Look a law up by name; UnknownName lists the known ones."""
-    try:
-        return LAWS[name]
-    except (KeyError, TypeError):
-        raise UnknownName(path, name, "control law", sorted(LAWS)) from None
+    """Look a control law up by name.
+
+    Raises:
+        UnknownName: not registered, listing the known names.
+    """
+    return lookup(LAWS, name, path, "control law")
 
 
 __all__ = ["LAWS", "ControlLaw", "FTSMCLaw", "LSMCLaw", "NRFTCLaw", "NTSMCLaw", "law_class", "register_law"]

@@ -5,7 +5,7 @@ Register your own with :func:`register_robust_term`; it is then usable by name i
 
 from __future__ import annotations
 
-from ..exceptions import UnknownName
+from ..registry import lookup, register
 from .base import RobustTerm
 from .continuous import ContinuousTerm
 from .saturation import SaturationTerm
@@ -20,11 +20,13 @@ ROBUST_TERMS: dict[str, type[RobustTerm]] = {
 }
 
 
-def register_robust_term(name: str, cls: type[RobustTerm]) -> None:
-    """Make ``cls`` usable as ``robust: name`` (replaces an existing entry of that name)."""
-    if not (isinstance(cls, type) and issubclass(cls, RobustTerm)):
-        raise TypeError(f"register_robust_term({name!r}, ...): expected a RobustTerm subclass, got {cls!r}")
-    ROBUST_TERMS[name] = cls
+def register_robust_term(name: str, cls: type[RobustTerm], replace: bool = False) -> None:
+    """Make ``cls`` usable as ``robust: name`` in specs and YAML.
+
+    Raises:
+        TypeError: ``cls`` is not a RobustTerm subclass; ValueError: ``name`` is taken and not ``replace``.
+    """
+    register(ROBUST_TERMS, name, cls, RobustTerm, replace)
 
 
 def robust_term_class(name: str, path: str = "robust") -> type[RobustTerm]:
@@ -33,10 +35,7 @@ def robust_term_class(name: str, path: str = "robust") -> type[RobustTerm]:
     Raises:
         UnknownName: not registered, listing the known names.
     """
-    try:
-        return ROBUST_TERMS[name]
-    except (KeyError, TypeError):
-        raise UnknownName(path, name, "robust term", sorted(ROBUST_TERMS)) from None
+    return lookup(ROBUST_TERMS, name, path, "robust term")
 
 
 __all__ = [

@@ -8,7 +8,7 @@ Register your own with :func:`register_surface`; it is then usable by name in YA
 
 from __future__ import annotations
 
-from ..exceptions import UnknownName
+from ..registry import lookup, register
 from .base import SlidingSurface
 from .fts import FTSSurface
 from .linear import LinearSurface
@@ -23,23 +23,22 @@ SURFACES: dict[str, type[SlidingSurface]] = {
 }
 
 
-def register_surface(name: str, cls: type[SlidingSurface]) -> None:
-    """Make ``cls`` usable as ``surface: name`` (replaces an existing entry of that name)."""
-    if not (isinstance(cls, type) and issubclass(cls, SlidingSurface)):
-        raise TypeError(f"register_surface({name!r}, ...): expected a SlidingSurface subclass, got {cls!r}")
-    SURFACES[name] = cls
+def register_surface(name: str, cls: type[SlidingSurface], replace: bool = False) -> None:
+    """Make ``cls`` usable as ``surface: name`` in specs and YAML.
+
+    Raises:
+        TypeError: ``cls`` is not a SlidingSurface subclass; ValueError: ``name`` is taken and not ``replace``.
+    """
+    register(SURFACES, name, cls, SlidingSurface, replace)
 
 
 def surface_class(name: str, path: str = "surface") -> type[SlidingSurface]:
-    """Look a surface up by name.
+    """Look a sliding surface up by name.
 
     Raises:
         UnknownName: not registered, listing the known names.
     """
-    try:
-        return SURFACES[name]
-    except (KeyError, TypeError):
-        raise UnknownName(path, name, "sliding surface", sorted(SURFACES)) from None
+    return lookup(SURFACES, name, path, "sliding surface")
 
 
 __all__ = [

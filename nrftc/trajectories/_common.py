@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from ..exceptions import ConfigError, UnknownName
 from ..params import as_float, as_vector, take
+from ..registry import register  # noqa: F401  (re-exported for the plug-in packages)
 
 
 class _Required:
@@ -107,19 +108,6 @@ def split_spec(spec: Any, path: str, kind: str, registry: Mapping[str, type]) ->
         raise UnknownName(join(path, "type"), name, kind, known)
     params = {k: v for k, v in spec.items() if k != "type"}
     return registry[name], params
-
-
-def register(registry: dict[str, type], name: str, cls: type, base: type, replace: bool) -> None:
-    """Add ``cls`` to ``registry`` under ``name`` after checking both."""
-    if not isinstance(name, str) or not name.strip():
-        raise TypeError(f"registry name must be a non-empty string, got {name!r}")
-    if not (isinstance(cls, type) and issubclass(cls, base)):
-        raise TypeError(f"{cls!r} is not a subclass of {base.__module__}.{base.__qualname__}")
-    if name in registry and registry[name] is not cls and not replace:
-        raise ValueError(
-            f"{name!r} is already registered as {registry[name].__qualname__}; pass replace=True to override"
-        )
-    registry[name] = cls
 
 
 # --------------------------------------------------------------------------- value checks
