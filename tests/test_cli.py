@@ -227,3 +227,21 @@ def test_run_failure_by_divergence_exits_1(tmp_path, capsys):
     for name in ("LSMC", "NTSMC", "NRFTC"):
         z = np.load(out / f"{name}.npz")
         assert str(z["status"]) == "diverged" and 0 < z["t"].shape[0] < 301
+
+
+def test_view_writes_html_for_one_controller(tmp_path, capsys):
+    from nrftc.cli import main
+
+    run = tmp_path / "run"
+    assert main(["run", str(ROOT / "configs" / "paper_table2.yaml"), "--out", str(run), "--set", "sim.T=0.5",
+                 "--no-html", "--no-figures", "--quiet"]) == 0
+    out = tmp_path / "nrftc.html"
+    assert main(["view", str(run), "--controller", "NRFTC", "--html", str(out)]) == 0
+    assert out.is_file() and out.stat().st_size > 100_000
+    assert "wrote" in capsys.readouterr().out
+    # bad input: not a run directory, unknown controller
+    assert main(["view", str(tmp_path), "--html", str(out)]) == 2
+    assert main(["view", str(run), "--controller", "NOPE", "--html", str(tmp_path / "x.html")]) == 2
+    err = capsys.readouterr().err
+    assert "not a run directory" in err and "NOPE" in err
+    assert not (tmp_path / "x.html").exists()
