@@ -22,7 +22,6 @@ misspelled key never falls back to a default silently.
 from __future__ import annotations
 
 import copy
-import math
 import os
 import re
 from collections.abc import Mapping, Sequence
@@ -319,13 +318,19 @@ def _apply_model_error(robot, spec: Mapping | None, path: str) -> tuple[pin.Mode
                     f"not a link of the model{_suggest(str(link), names)}; links: {', '.join(names)}",
                 )
             scales[link] = as_float(val, f"{path}.mass_scale.{link}", gt=0)
+        from .urdf_loader import link_inertias
+
+        own = link_inertias(robot._loaded.xml)
         for link, s in scales.items():
             fr = model.frames[model.getFrameId(link, pin.FrameType.BODY)]
-            # scale the link's own inertia: remove it from its joint's body and add it scaled
-            inert = fr.inertia
-            model.inertias[fr.parentJoint] = model.inertias[fr.parentJoint] + fr.placement.act(
-                pin.Inertia(inert.mass * (s - 1.0), inert.lever, inert.inertia * (s - 1.0))
-            )
+            inert = own.get(link)
+            if inert is None or inert.mass == 0.0:
+                raise ConfigError(f"{path}.mass_scale.{link}", s, "this link has no mass to scale")
+            # add (s - 1) x the link's own inertia, expressed in its joint's frame; the dynamic
+            # parameters (m, m c, I) are linear in the inertia, so this may subtract (s < 1)
+            j = fr.parentJoint
+            params = model.inertias[j].toDynamicParameters() + (s - 1.0) * fr.placement.act(inert).toDynamicParameters()
+            model.inertias[j] = pin.Inertia.FromDynamicParameters(params)
         resolved["mass_scale"] = scales
     else:
         s = as_float(scale, f"{path}.mass_scale", gt=0)
@@ -603,8 +608,6 @@ def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
     out["chattering_cutoff"] = as_float(out["chattering_cutoff"], "output.chattering_cutoff", gt=0)
     out["fps"] = as_int(out["fps"], "output.fps", ge=1)
     resolved["output"] = out
-    if not math.isfinite(T):  # pragma: no cover
-        raise ConfigError("sim.T", T, "must be finite")
     return Experiment(
         name=name,
         raw=dict(config),

@@ -253,13 +253,6 @@ class SimulationLog:
             return cls(controller=str(z["controller"]), status=str(z["status"]), message=str(z["message"]), **kw)
 
 
-def _task_vector(task, pl: pin.SE3) -> np.ndarray:
-    """Task coordinates as a plain vector (rotations as log3(R) components)."""
-    if not task.rotational:
-        return pl.translation[task.rows]
-    return np.concatenate([pl.translation, pin.log3(pl.rotation)])[task.rows]
-
-
 def simulate(
     controller,
     plant: Plant,
@@ -423,8 +416,3 @@ def energy_drift(plant: Plant, q0: np.ndarray, v0: np.ndarray, T: float, dt: flo
         q, v = plant.step(k * dt, q, v, tau, dt, integrator)
         worst = max(worst, abs(plant.energy(q, v) - e0))
     return worst / max(abs(e0), 1e-300)
-
-
-def is_finite_number(x: float) -> bool:
-    """True for a finite float (helper for validation)."""
-    return isinstance(x, (int, float)) and math.isfinite(x)

@@ -263,7 +263,7 @@ def _zeros(n: int) -> np.ndarray:
     return z
 
 
-def J_rows_len(rows: slice | np.ndarray) -> int:
+def _rows_len(rows: slice | np.ndarray) -> int:
     """Number of task rows selected by ``rows`` (a slice or an index array)."""
     if isinstance(rows, slice):
         return rows.stop - rows.start
@@ -292,7 +292,7 @@ def core_terms(
         A square, non-singular J uses the paper's forms when ``with_cx`` or ``square_form``
         (they need J^-1 anyway), the general ones otherwise; both agree to rounding.
     """
-    m = J_rows_len(rows)
+    m = _rows_len(rows)
     nv = model.nv
     pin.computeAllTerms(model, data, q, v)
     pin.updateFramePlacement(model, data, frame_id)

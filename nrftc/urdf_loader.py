@@ -257,6 +257,27 @@ def _check_structure(root: ET.Element, path: Path) -> None:
         raise URDFError(path, f"expected one root link, found {len(roots)}: {', '.join(map(str, roots))}")
 
 
+def _inertia_tensor(inertia: ET.Element | None) -> np.ndarray:
+    """The 3x3 tensor of an ``<inertia ixx= ... />`` element (zeros where absent).
+
+    Raises:
+        ValueError: with the name of the entry that is not a number.
+    """
+    vals = {}
+    for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz"):
+        try:
+            vals[k] = float(inertia.get(k, "0")) if inertia is not None else 0.0
+        except ValueError:
+            raise ValueError(k) from None
+    return np.array(
+        [
+            [vals["ixx"], vals["ixy"], vals["ixz"]],
+            [vals["ixy"], vals["iyy"], vals["iyz"]],
+            [vals["ixz"], vals["iyz"], vals["izz"]],
+        ]
+    )
+
+
 def _check_inertia(root: ET.Element, path: Path) -> None:
     for link in root.findall("link"):
         name = link.get("name")
@@ -270,22 +291,12 @@ def _check_inertia(root: ET.Element, path: Path) -> None:
             m = float(mass_el.get("value", "nan"))
         except ValueError as err:
             raise URDFError(path, f"link {name!r}: mass {mass_el.get('value')!r} is not a number") from err
-        inertia = inertial.find("inertia")
-        vals = {}
-        for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz"):
-            try:
-                vals[k] = float(inertia.get(k, "0")) if inertia is not None else 0.0
-            except ValueError as err:
-                raise URDFError(path, f"link {name!r}: inertia {k} is not a number") from err
-        if not math.isfinite(m) or not all(math.isfinite(v) for v in vals.values()):
+        try:
+            tensor = _inertia_tensor(inertial.find("inertia"))
+        except ValueError as err:
+            raise URDFError(path, f"link {name!r}: inertia {err} is not a number") from err
+        if not math.isfinite(m) or not np.all(np.isfinite(tensor)):
             raise URDFError(path, f"link {name!r}: mass and inertia must be finite numbers")
-        tensor = np.array(
-            [
-                [vals["ixx"], vals["ixy"], vals["ixz"]],
-                [vals["ixy"], vals["iyy"], vals["iyz"]],
-                [vals["ixz"], vals["iyz"], vals["izz"]],
-            ]
-        )
         zero_inertia = not np.any(tensor)
         if m < 0:
             raise URDFError(path, f"link {name!r}: non-physical mass {m:g} kg (must be > 0)")
@@ -376,6 +387,28 @@ class LoadedModel:
     missing_meshes: list[str] = field(default_factory=list)
     locked: dict[str, float] = field(default_factory=dict)
     xml: str = ""
+
+
+def link_inertias(xml: str) -> dict[str, pin.Inertia]:
+    """Each link's spatial inertia in its own link frame, from the URDF's ``<inertial>`` blocks.
+
+    Pinocchio merges link inertias into their joints' bodies; this recovers them per link
+    (for per-link model error). Links without ``<inertial>`` are left out.
+    """
+    out: dict[str, pin.Inertia] = {}
+    for link in ET.fromstring(xml).findall("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = float(inertial.find("mass").get("value"))
+        origin = inertial.find("origin")
+        xyz = [float(x) for x in (origin.get("xyz", "0 0 0") if origin is not None else "0 0 0").split()]
+        rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
+        tensor = _inertia_tensor(inertial.find("inertia"))
+        R = pin.rpy.rpyToMatrix(*rpy)
+        # inertia about the COM in the link frame: rotate the URDF's COM-frame tensor
+        out[link.get("name")] = pin.Inertia(mass, np.array(xyz), R @ tensor @ R.T)
+    return out
 
 
 def validate_urdf(urdf: str | os.PathLike) -> Path:

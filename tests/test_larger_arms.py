@@ -112,3 +112,18 @@ def test_joint_limit_violations_reported(two_link):
     assert m["joint_limit_violations"] == len(log.t)
     assert m["worst_joint"] == "joint2"
     assert m["worst_joint_excess"] == pytest.approx(3.3 - np.pi, abs=1e-3)
+
+
+def test_per_link_mass_scale_matches_uniform_scale():
+    cfg = load_yaml(ROOT / "configs" / "paper_table2.yaml")
+    cfg["robot"]["urdf"] = str(ROOT / "urdf" / "two_link_planar.urdf")
+    cfg["robot"]["model_error"] = {"mass_scale": {"link1": 0.5}}
+    one = build_experiment(cfg).robot.model
+    assert one.inertias[1].mass == pytest.approx(5.0) and one.inertias[2].mass == pytest.approx(10.0)
+    assert one.inertias[1].inertia[2, 2] == pytest.approx(0.5 * 10.0 * 0.5**2 / 12)
+    cfg["robot"]["model_error"] = {"mass_scale": {"link1": 0.7, "link2": 0.7}}
+    per_link = build_experiment(cfg).robot.model
+    cfg["robot"]["model_error"] = {"mass_scale": 0.7}
+    uniform = build_experiment(cfg).robot.model
+    for j in range(1, uniform.njoints):
+        np.testing.assert_allclose(per_link.inertias[j].matrix(), uniform.inertias[j].matrix(), atol=1e-12)
