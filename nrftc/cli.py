@@ -149,6 +149,9 @@ def _cmd_list(args) -> int:
             ps = params_of(cls)
             if ps:
                 print(f"  {'':<16}{'':<12} params: {ps}")
+            elif hasattr(cls, "default_surface"):
+                parts = f"surface {cls.fixed_surface or cls.default_surface}, robust {cls.default_robust}"
+                print(f"  {'':<16}{'':<12} params: those of its surface and robust term (default: {parts})")
         print()
 
     section("sliding surfaces", SURFACES)

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigError, check_keys
+from .exceptions import ConfigError, ConfigFileError, check_keys
 from .params import as_choice, as_float, as_int, as_vector
 
 TOP_KEYS = (
@@ -106,7 +106,7 @@ def load_yaml(path: str | os.PathLike) -> dict:
 
     p = Path(path)
     if not p.is_file():
-        raise ConfigError("<file>", str(p), "no such config file")
+        raise ConfigFileError(str(p), "no such config file")
     try:
         with p.open("r", encoding="utf-8") as fh:
             data = yaml.load(fh, Loader=_safe_loader())
@@ -114,11 +114,11 @@ def load_yaml(path: str | os.PathLike) -> dict:
         mark = getattr(err, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(err, "problem", None) or str(err).splitlines()[0]
-        raise ConfigError("<yaml>", str(p), f"YAML syntax error{where}: {problem}", source=str(p)) from err
+        raise ConfigFileError(str(p), f"YAML syntax error{where}: {problem}") from err
     except UnicodeDecodeError as err:
-        raise ConfigError("<file>", str(p), "not a UTF-8 text file", source=str(p)) from err
+        raise ConfigFileError(str(p), "not a UTF-8 text file") from err
     if not isinstance(data, dict):
-        raise ConfigError("<top>", data, "a config must be a mapping of sections", source=str(p))
+        raise ConfigFileError(str(p), "a config must be a mapping of sections (robot, trajectory, controllers, ...)")
     return data
 
 

@@ -133,6 +133,14 @@ class ConfigError(NrftcError, ValueError):
         return new
 
 
+class ConfigFileError(ConfigError):
+    """A config file that cannot be read at all (missing, not UTF-8, YAML syntax, not a mapping)."""
+
+    def __init__(self, source: str, fault: str):
+        super().__init__("<file>", source, fault, source)
+        Exception.__init__(self, f"{source}: {fault}")
+
+
 class UnknownName(ConfigError, KeyError):
     """A registry name (surface, robust term, law, model...) that is not registered."""
 
