@@ -25,7 +25,7 @@ import copy
 import os
 import re
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -226,7 +226,6 @@ class Experiment:
     controller_specs: list[tuple[str, dict]]
     output: dict
     seed: int
-    notes: list[str] = field(default_factory=list)
 
     def build_controllers(self) -> list:
         """Fresh controllers (new state), in config order."""
