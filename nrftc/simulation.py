@@ -136,24 +136,42 @@ class Plant:
         what it computes, for chains of revolute/prismatic joints)."""
         return q + dq if self._euclidean else pin.integrate(self.model, q, dq)
 
-    def step(
-        self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, integrator: str = "rk4"
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float,
+             integrator: str = "rk4") -> tuple[np.ndarray, np.ndarray]:
         """Advance (q, v) by one plant step dt with the torque held constant (zero-order hold)."""
-        acc = self.acceleration
+        model, data, ext_torque, aba = self.model, self.data, self.external_torque, pin.aba
+
+        def acc(ts, qs, vs):
+            ext = ext_torque(ts, qs, vs)
+            return aba(model, data, qs, vs, tau if ext is None else tau + ext)
+
+        if self._euclidean:
+            if integrator == "rk4":
+                h2 = 0.5 * dt
+                a1 = acc(t, q, v)
+                v2 = v + h2 * a1
+                a2 = acc(t + h2, q + h2 * v, v2)
+                v3 = v + h2 * a2
+                a3 = acc(t + h2, q + h2 * v2, v3)
+                v4 = v + dt * a3
+                a4 = acc(t + dt, q + dt * v3, v4)
+                s = dt / 6.0
+                return q + s * (v + 2.0 * (v2 + v3) + v4), v + s * (a1 + 2.0 * (a2 + a3) + a4)
+            v_new = v + dt * acc(t, q, v)
+            return q + dt * v_new, v_new
         integ = self.integrate
         if integrator == "rk4":
             h2 = 0.5 * dt
-            a1 = acc(t, q, v, tau)
+            a1 = acc(t, q, v)
             v2 = v + h2 * a1
-            a2 = acc(t + h2, integ(q, h2 * v), v2, tau)
+            a2 = acc(t + h2, integ(q, h2 * v), v2)
             v3 = v + h2 * a2
-            a3 = acc(t + h2, integ(q, h2 * v2), v3, tau)
+            a3 = acc(t + h2, integ(q, h2 * v2), v3)
             v4 = v + dt * a3
-            a4 = acc(t + dt, integ(q, dt * v3), v4, tau)
+            a4 = acc(t + dt, integ(q, dt * v3), v4)
             s = dt / 6.0
             return integ(q, s * (v + 2.0 * (v2 + v3) + v4)), v + s * (a1 + 2.0 * (a2 + a3) + a4)
-        v_new = v + dt * acc(t, q, v, tau)
+        v_new = v + dt * acc(t, q, v)
         return integ(q, dt * v_new), v_new
 
     def energy(self, q: np.ndarray, v: np.ndarray) -> float:
@@ -319,6 +337,7 @@ def simulate(
     rotational = task.rotational
     step = plant.step
     v_max = settings.v_max
+    v_max2 = v_max * v_max
     last = n - 1
     controller.reset()
     cdata = controller._data
@@ -387,17 +406,16 @@ def simulate(
             q, v = step(t + j * dt, q, v, tau, dt, integ)
         if bar is not None:
             bar.update(1)
-        vmax = float(np.abs(v).max())
-        if not (vmax <= v_max) or not math.isfinite(float(q.sum())):
-            status = "diverged"
-            what = (
-                "non-finite state"
-                if not math.isfinite(vmax) or not math.isfinite(float(q.sum()))
-                else (f"|v| = {vmax:.3g} rad/s exceeds v_max = {v_max:g}")
-            )
-            message = f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: {what}"
-            k += 1
-            break
+        # cheap test first: |v|_2 <= v_max implies max |v_i| <= v_max (and a NaN fails it)
+        if not (float(v @ v) <= v_max2) or not math.isfinite(float(q @ q)):
+            vmax = float(np.abs(v).max())
+            finite = math.isfinite(vmax) and bool(np.all(np.isfinite(q)))
+            if not finite or vmax > v_max:
+                status = "diverged"
+                what = "non-finite state" if not finite else f"|v| = {vmax:.3g} rad/s exceeds v_max = {v_max:g}"
+                message = f"{controller.name}: stopped at t = {t + settings.control_dt:.4f} s: {what}"
+                k += 1
+                break
     if bar is not None:
         bar.close()
     wall = _time.perf_counter() - wall0

@@ -317,7 +317,7 @@ def core_terms(
         Cx = Jinv.T @ (C - M @ Jinv @ dJ) @ Jinv if with_cx else None
     else:
         # general form (equal to the square one for an invertible J): Dx = (J D^-1 J^T)^-1
-        Minv_JT = _chol_solve(M, J.T.copy())  # D^-1 J^T, (nv, m)
+        Minv_JT = _chol_solve(M, J.T)  # D^-1 J^T, (nv, m)
         Lam_inv = J @ Minv_JT
         if smin < sigma_threshold:
             tr = float(np.trace(Lam_inv))
@@ -326,6 +326,9 @@ def core_terms(
         Dx = _spd_inverse(Lam_inv)
         Jbar = Minv_JT @ Dx
         Cx = Jbar.T @ C @ Jbar - Dx @ dJ @ Jbar if with_cx else None
+        # Jbar^T nle - Dx Jdot_v = Dx (J D^-1 nle - Jdot_v)  (Dx symmetric): one product fewer
+        hx = Dx @ (Minv_JT.T @ data.nle - Jdot_v)
+        return J, Jdot_v, Dx, Jbar, hx, Cx, smin, eps
     hx = Jbar.T @ data.nle - Dx @ Jdot_v
     return J, Jdot_v, Dx, Jbar, hx, Cx, smin, eps
 
