@@ -12,8 +12,9 @@ Choices (each reported to the user by :func:`default_config`'s notes):
   position, radius 5 cm (less for small arms), in the plane of the task axes the
   arm moves best in; checked reachable by IK along the circle, radius halved if not;
 * human force: the paper's sinusoid (5 rad/s, from t = 4 s) on the first two task
-  axes, amplitude min(5.5 N, 10 % of the arm's weight); f_bar 1.02x that bound (the
-  paper's 5.6 vs 5.5 margin);
+  axes, amplitude min(5.5 N, 10 % of the arm's weight), phased to start from zero
+  (sin(5 (t - 4)): a human does not push a step); f_bar 1.02x that bound (the paper's
+  5.6 vs 5.5 margin);
 * joint disturbance: the paper's ``a_i sin(qdot_i)``, with a_i = 1 rad/s^2 x D_ii(q0)
   (scaled by each joint's inertia, so that it means the same on a light and a heavy arm);
 * controllers: NRFTC and the LSMC baseline of eq. (32), with gains that travel (see
@@ -51,17 +52,32 @@ def tip_frame(model: pin.Model) -> str:
     return best
 
 
+def _sample_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
+    """A configuration inside the middle 80 % of each joint's range (+-0.8 pi for unbounded joints)."""
+    model = robot.model
+    dq = np.zeros(model.nv)
+    q0 = pin.neutral(model)
+    for j in model.joints[1:]:
+        for k in range(j.nv):
+            iv = j.idx_v + k
+            if j.nq == j.nv:
+                iq = j.idx_q + k
+                lo, hi = robot.q_lower[iq], robot.q_upper[iq]
+                lo = lo if np.isfinite(lo) else -np.pi
+                hi = hi if np.isfinite(hi) else np.pi
+                lo, hi = max(lo, -np.pi), min(hi, np.pi)
+                mid, half = 0.5 * (lo + hi), 0.4 * (hi - lo)
+                dq[iv] = mid + half * rng.uniform(-1, 1) - q0[iq]
+            else:  # unbounded (continuous) joint: nq = 2, nv = 1
+                dq[iv] = 0.8 * np.pi * rng.uniform(-1, 1)
+    return pin.integrate(model, q0, dq)
+
+
 def _best_start(robot: Robot, n: int = 400, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
-    lo = np.where(np.isfinite(robot.q_lower), robot.q_lower, -np.pi)
-    hi = np.where(np.isfinite(robot.q_upper), robot.q_upper, np.pi)
-    lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
-    mid, half = 0.5 * (lo + hi), 0.4 * (hi - lo)
     best_q, best_s = robot.neutral(), -1.0
-    if robot.nq != robot.nv:
-        return best_q
     for _ in range(n):
-        q = mid + half * rng.uniform(-1, 1, robot.nq)
+        q = _sample_configuration(robot, rng)
         s = sigma_min_of(robot.jacobian6(q)[robot.task.rows])
         if s > best_s:
             best_q, best_s = q, s
@@ -208,7 +224,7 @@ def default_config(urdf: str, ee_frame: str | None = None, task: Any = None) -> 
         f"start: q0 = {np.round(q0, 3).tolist()} (best-conditioned of 400 seeded samples), "
         f"end-effector at {np.round(p0.translation, 3).tolist()} m",
         f"trajectory: circle of radius {radius:g} m at pi rad/s in the {plane_name} plane, centred on the start",
-        f"human force: paper's sinusoid on {list(robot.task.axes[:2])}, amplitude {famp:g} N from t = 4 s; "
+        f"human force: {famp:g} N sin(5 (t - 4)) on {list(robot.task.axes[:2])} from t = 4 s (smooth onset); "
         f"f_bar = {f_bar[:2]}",
         f"disturbance: a_i sin(qdot_i) with a = {amp_dist} N m (1 rad/s^2 x D_ii(q0))",
         "controllers: NRFTC vs LSMC (eq. 32); 10 s, RK4 1 ms, control 1 kHz",
@@ -230,7 +246,7 @@ def default_config(urdf: str, ee_frame: str | None = None, task: Any = None) -> 
             "type": "sinusoid",
             "amplitude": amplitude,
             "omega": 5.0,
-            "phase": [0.0, math.pi / 2] + [0.0] * (m - 2),
+            "phase": [-5.0 * 4.0] * 2 + [0.0] * (m - 2),
             "t_on": 4.0,
             "Kf": 1.0,
         },
