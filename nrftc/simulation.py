@@ -88,6 +88,7 @@ class Plant:
         self.disturbance = disturbance
         self.Kf = float(Kf)
         self._force_needs_state = bool(getattr(human_force, "needs_state", True)) if human_force else False
+        self._f_time, self._f_value = None, None
         self._euclidean = all(j.nq == j.nv for j in model.joints[1:]) and all(
             j.shortname()
             in (
@@ -108,13 +109,17 @@ class Plant:
         hf = self.human_force
         if hf is None or not hf.active(t):
             return None
-        if self._force_needs_state:
-            pin.forwardKinematics(self.model, self.data, q, v)
-            pin.updateFramePlacement(self.model, self.data, self.frame_id)
-            p = self.data.oMf[self.frame_id].translation
-            pdot = pin.getFrameVelocity(self.model, self.data, self.frame_id, LWA).linear
-            return hf.force(t, p, pdot)
-        return hf.force(t, None, None)
+        if not self._force_needs_state:
+            # a force of time alone: RK4 asks for the same time twice per step (two mid-stages)
+            # and the next step starts where this one ends, so remember the last value
+            if t != self._f_time:
+                self._f_time, self._f_value = t, hf.force(t, None, None)
+            return self._f_value
+        pin.forwardKinematics(self.model, self.data, q, v)
+        pin.updateFramePlacement(self.model, self.data, self.frame_id)
+        p = self.data.oMf[self.frame_id].translation
+        pdot = pin.getFrameVelocity(self.model, self.data, self.frame_id, LWA).linear
+        return hf.force(t, p, pdot)
 
     def external_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray | None:
         """``tau_d - J^T Kf f`` (nv,) [N m] at (t, q, v), or None when both are zero."""
