@@ -29,7 +29,8 @@ def frame_id(model: pin.Model, name: str, source: str = "") -> int:
     matches = [i for i, f in enumerate(model.frames) if f.name == name]
     if not matches:
         # the frames an end-effector can be: links and operational frames (joint frames left out)
-        names = list(dict.fromkeys(f.name for f in model.frames[1:] if f.type in (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.SENSOR)))
+        kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME, pin.FrameType.SENSOR)
+        names = list(dict.fromkeys(f.name for f in model.frames[1:] if f.type in kinds))
         raise FrameNotFound(name, names, source=source)
     bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
     return (bodies or matches)[0]
