@@ -6,8 +6,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..params import as_vector
-from ..trajectories._common import REQUIRED, as_window, join
+from ..trajectories._common import REQUIRED, WindowedSinusoid
 from .base import Disturbance, check_nv
 
 
@@ -48,22 +47,15 @@ class SinusoidDisturbance(Disturbance):
         nv: int,
         path: str = "disturbance",
     ):
-        self.nv = n = check_nv(nv)
-        self.amplitude = as_vector(amplitude, n, join(path, "amplitude"))
-        self.omega = as_vector(omega, n, join(path, "omega"))
-        self.phase = as_vector(phase, n, join(path, "phase"))
-        self.offset = as_vector(offset, n, join(path, "offset"))
-        self.t_on, self.t_off = as_window(t_on, t_off, path)
+        self.nv = check_nv(nv)
+        self._law = law = WindowedSinusoid(amplitude, omega, phase, offset, t_on, t_off, self.nv, path)
+        self.amplitude, self.omega, self.phase, self.offset = law.amplitude, law.omega, law.phase, law.offset
+        self.t_on, self.t_off = law.t_on, law.t_off
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Return tau_d (nv,) [N m] at ``t`` [s]; ``q`` and ``v`` are unused."""
-        if t < self.t_on or t >= self.t_off:
-            return np.zeros(self.nv)
-        tau = np.sin(self.omega * t + self.phase)
-        tau *= self.amplitude
-        tau += self.offset
-        return tau
+        return self._law.value(t)
 
     def bound(self) -> np.ndarray:
         """|offset| + |amplitude| (nv,) [N m]."""
-        return np.abs(self.offset) + np.abs(self.amplitude)
+        return self._law.bound()

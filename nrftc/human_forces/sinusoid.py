@@ -7,8 +7,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..params import as_vector
-from ..trajectories._common import REQUIRED, as_window, join
+from ..trajectories._common import REQUIRED, WindowedSinusoid
 from .base import HumanForce, check_axes
 
 
@@ -52,14 +51,10 @@ class SinusoidForce(HumanForce):
         path: str = "human_force",
     ):
         self.axes = check_axes(axes)
-        m = len(self.axes)
-        self.amplitude = as_vector(amplitude, m, join(path, "amplitude"))
-        self.omega = as_vector(omega, m, join(path, "omega"))
-        self.phase = as_vector(phase, m, join(path, "phase"))
-        self.offset = as_vector(offset, m, join(path, "offset"))
-        self.t_on, self.t_off = as_window(t_on, t_off, path)
-        self._has_offset = bool(np.any(self.offset != 0.0))
-        self._m = m
+        self._m = len(self.axes)
+        self._law = law = WindowedSinusoid(amplitude, omega, phase, offset, t_on, t_off, self._m, path)
+        self.amplitude, self.omega, self.phase, self.offset = law.amplitude, law.omega, law.phase, law.offset
+        self.t_on, self.t_off = law.t_on, law.t_off
 
     def active(self, t: float) -> bool:
         """True inside the window t_on <= t < t_off."""
@@ -67,14 +62,8 @@ class SinusoidForce(HumanForce):
 
     def force(self, t: float, p: np.ndarray, pdot: np.ndarray) -> np.ndarray:
         """Return f (m,) [N, N m] at ``t`` [s]; ``p`` and ``pdot`` are unused."""
-        if t < self.t_on or t >= self.t_off:
-            return np.zeros(self._m)
-        f = np.sin(self.omega * t + self.phase)
-        f *= self.amplitude
-        if self._has_offset:
-            f += self.offset
-        return f
+        return self._law.value(t)
 
     def bound(self) -> np.ndarray:
         """|offset| + |amplitude| (m,) [N, N m]."""
-        return np.abs(self.offset) + np.abs(self.amplitude)
+        return self._law.bound()

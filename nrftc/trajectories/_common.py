@@ -42,7 +42,9 @@ REQUIRED = _Required()
 """Sentinel used in ``defaults`` dicts for a parameter the user must give."""
 
 
-def resolve_params(params: Mapping[str, Any] | None, defaults: Mapping[str, Any], path: str) -> dict[str, Any]:
+def resolve_params(
+    params: Mapping[str, Any] | None, defaults: Mapping[str, Any], path: str
+) -> dict[str, Any]:
     """Merge ``params`` over ``defaults``; refuse unknown keys and missing required ones.
 
     Args:
@@ -130,7 +132,12 @@ def as_matrix(value: Any, shape: tuple[int | None, int], path: str, what: str) -
     except (TypeError, ValueError):
         raise ConfigError(path, value, f"expected {what}") from None
     rows, cols = shape
-    if arr.ndim != 2 or arr.shape[1] != cols or (rows is not None and arr.shape[0] != rows) or arr.shape[0] < 1:
+    if (
+        arr.ndim != 2
+        or arr.shape[1] != cols
+        or (rows is not None and arr.shape[0] != rows)
+        or arr.shape[0] < 1
+    ):
         raise ConfigError(path, value, f"expected {what}")
     if not np.all(np.isfinite(arr)):
         raise ConfigError(path, value, "entries must be finite numbers")
@@ -150,6 +157,46 @@ def as_window(t_on: Any, t_off: Any, path: str) -> tuple[float, float]:
     if not off > on:
         raise ConfigError(join(path, "t_off"), t_off, f"must be > t_on = {on:g} (or null for never)")
     return on, off
+
+
+class WindowedSinusoid:
+    """``offset_i + amplitude_i sin(omega_i t + phase_i)`` for ``t_on <= t < t_off``, else 0, per entry.
+
+    The time law shared by the sinusoidal human force and joint disturbance.
+
+    Args:
+        amplitude, omega [rad/s], phase [rad], offset: (n,) each (a number is used on every entry).
+        t_on, t_off: the activity window [s]; ``t_off=None`` means never off.
+        n: number of entries.
+        path: key path of the parameters, for error messages.
+    """
+
+    def __init__(
+        self, amplitude: Any, omega: Any, phase: Any, offset: Any, t_on: Any, t_off: Any, n: int, path: str
+    ):
+        from ..params import as_vector
+
+        self.n = n
+        self.amplitude = as_vector(amplitude, n, join(path, "amplitude"))
+        self.omega = as_vector(omega, n, join(path, "omega"))
+        self.phase = as_vector(phase, n, join(path, "phase"))
+        self.offset = as_vector(offset, n, join(path, "offset"))
+        self.t_on, self.t_off = as_window(t_on, t_off, path)
+        self._has_offset = bool(np.any(self.offset != 0.0))
+
+    def value(self, t: float) -> np.ndarray:
+        """The value (n,) at time t [s]."""
+        if t < self.t_on or t >= self.t_off:
+            return np.zeros(self.n)
+        out = np.sin(self.omega * t + self.phase)
+        out *= self.amplitude
+        if self._has_offset:
+            out += self.offset
+        return out
+
+    def bound(self) -> np.ndarray:
+        """``|offset| + |amplitude|`` (n,): a bound on the value over all time."""
+        return np.abs(self.offset) + np.abs(self.amplitude)
 
 
 def as_bool(value: Any, path: str) -> bool:
@@ -240,7 +287,9 @@ def rotation_from(value: Mapping[str, Any], path: str) -> np.ndarray:
     check_keys(value, ROTATION_KEYS, path)
     given = [k for k in ROTATION_KEYS if value.get(k) is not None]
     if len(given) != 1:
-        raise ConfigError(path, dict(value), f"give exactly one of: {', '.join(ROTATION_KEYS)} (got {len(given)})")
+        raise ConfigError(
+            path, dict(value), f"give exactly one of: {', '.join(ROTATION_KEYS)} (got {len(given)})"
+        )
     key = given[0]
     kpath = join(path, key)
     raw = value[key]
@@ -264,7 +313,9 @@ def rotation_from(value: Mapping[str, Any], path: str) -> np.ndarray:
         )
     det = float(np.linalg.det(R))
     if det <= 0.0:
-        raise ConfigError(kpath, raw, f"must be a rotation matrix with det +1 (det = {det:.6g}: a reflection)")
+        raise ConfigError(
+            kpath, raw, f"must be a rotation matrix with det +1 (det = {det:.6g}: a reflection)"
+        )
     U, _, Vt = np.linalg.svd(R)
     return U @ Vt
 
