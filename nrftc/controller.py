@@ -13,7 +13,7 @@ from .exceptions import ConfigError, UnknownName, _suggest, check_keys
 from .force_compensation import FORCE_COMPENSATION, ForceCompensation
 from .laws import ControlLaw, law_class
 from .params import as_float, as_vector
-from .task_dynamics import core_terms
+from .task_dynamics import core_terms, pose_error
 
 SPEC_KEYS = ("name", "law", "surface", "robust", "force_compensation", "params", "null_space")
 
@@ -139,10 +139,7 @@ class Controller:
         )
         pl = self._data.oMf[self._fid]
         if self._rot:
-            err = np.empty(6)
-            err[:3] = pl.translation - xd.translation
-            err[3:] = pin.log3(pl.rotation @ xd.rotation.T)
-            e = err[self._rows]
+            e = pose_error(pl, xd)[self._rows]
         else:
             e = pl.translation[self._rows] - xd
         edot = J @ v - xd_dot

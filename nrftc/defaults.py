@@ -275,12 +275,9 @@ def default_config(urdf: str, ee_frame: str | None = None, task: Any = None) -> 
 
 def _reachable_radius(robot: Robot, q0: np.ndarray, p0: pin.SE3, plane: tuple[str, str], radius: float) -> float:
     from .robot import IKError
+    from .trajectories._common import plane_axes
 
-    idx = {"x": 0, "y": 1, "z": 2}
-    u = np.zeros(3)
-    w = np.zeros(3)
-    u[idx[plane[0]]] = 1.0
-    w[idx[plane[1]]] = 1.0
+    u, w = plane_axes(plane[0] + plane[1], None, "trajectory")  # the same axes the circle will use
     for _ in range(4):
         q = q0.copy()
         ok = True

@@ -343,6 +343,7 @@ def simulate(
     step = plant.step
     v_max = settings.v_max
     v_max2 = v_max * v_max
+    no_force = np.zeros(m)
     last = n - 1
     controller.reset()
     cdata = controller._data
@@ -367,7 +368,7 @@ def simulate(
         xd, xd_dot, xd_ddot = reference(t)
         f = plant.force(t, q, v)
         try:
-            tau = controller.compute(t, q, v, xd, xd_dot, xd_ddot, f_ext=f if f is not None else np.zeros(m))
+            tau = controller.compute(t, q, v, xd, xd_dot, xd_ddot, f_ext=f if f is not None else no_force)
         except SingularityError as err:
             status, message = "singular", f"{controller.name}: stopped at t = {t:.4f} s: {err}"
             break
