@@ -38,6 +38,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "control and simulation",
         (
             "nrftc.controller",
+            "nrftc.kernels",
             "nrftc.build",
             "nrftc.core_terms",
             "nrftc.integrators",
