@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigError, check_keys
+from .exceptions import ConfigError, InputError, TaskError, check_keys
 from .force_compensation import ForceCompensation
 from .integrators import is_euclidean
+from .kernels.binding import compiled_step
 from .laws import AccelerationLaw, ControlLaw, law_class
 from .laws.compose import compose_law
 from .params import as_float, as_vector
@@ -20,6 +21,13 @@ from .robot import _F64, input_array, input_pose
 from .task_dynamics import CoreTerms
 
 _log3 = pin.log3
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_cat, _ufp, _gfj, _gfca = (
+    pin.computeAllTerms,
+    pin.updateFramePlacement,
+    pin.getFrameJacobian,
+    pin.getFrameClassicalAcceleration,
+)
 
 SPEC_KEYS = ("name", "law", "surface", "robust", "force_compensation", "params", "null_space")
 
@@ -31,6 +39,9 @@ class StepInfo:
     Attributes:
         e, edot: task error and rate (m,); s: sliding variable (m,); Fx: task force incl. Ff (m,) [N].
         sigma_min: smallest singular value of J; regularized: True if the inverse was damped.
+
+    The arrays may be buffers that the next call overwrites (on the compiled path they are): copy what
+    must outlive the call.
     """
 
     e: np.ndarray
@@ -124,9 +135,25 @@ class Controller:
         # the computed-torque form Fx = Dx a + hx: the law's acceleration, applied through CoreTerms.task_force
         self._acceleration = law.acceleration if isinstance(law, AccelerationLaw) else None
         m = robot.task.m
-        self.check_inputs = True
         self._shapes = ((robot.nq,), (robot.nv,), (m,))
         self.last = StepInfo(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m))
+        # the compiled step (nrftc.kernels) when every part is a built-in it compiles, else None
+        self.compiled = compiled_step(self, null_space is None or type(null_space) is NullSpacePosture)
+        if self.compiled is not None:
+            e, edot, s, Fx = self.compiled.rec
+            self.last = StepInfo(e, edot, s, Fx)
+        self._check = True
+
+    @property
+    def check_inputs(self) -> bool:
+        """Check every :meth:`compute` call's arguments (shapes, finite values) before anything changes."""
+        return self._check
+
+    @check_inputs.setter
+    def check_inputs(self, on: bool) -> None:
+        self._check = bool(on)
+        if self.compiled is not None:
+            self.compiled.set_check(self._check)
 
     def reset(self) -> None:
         """Clear the law's internal state (super-twisting integrals)."""
@@ -159,7 +186,9 @@ class Controller:
             InputError: (when :attr:`check_inputs`) an argument of another shape than the model's, or
                 NaN/inf in one, raised before any state (the super-twisting integral) changes.
         """
-        if self.check_inputs:
+        if self.compiled is not None:
+            return self._compute_compiled(q, v, xd, xd_dot, xd_ddot, f_ext)
+        if self._check:
             q, v, xd, xd_dot, xd_ddot, f_ext = self._checked(q, v, xd, xd_dot, xd_ddot, f_ext)
         ct = self.terms.update(q, v)
         J, pl = ct.J, ct.placement
@@ -197,6 +226,86 @@ class Controller:
         last.sigma_min, last.regularized = ct.sigma_min, ct.eps > 0.0
         return tau
 
+    def _compute_compiled(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> np.ndarray:
+        """:meth:`compute` on the compiled path (:mod:`nrftc.kernels.control`): 4 Pinocchio calls, 1 kernel call."""
+        sq, sv, sm = self._shapes
+        F = _F64
+        rot = self._rot
+        if not (
+            type(q) is np.ndarray and q.shape == sq and q.dtype is F
+            and type(v) is np.ndarray and v.shape == sv and v.dtype is F
+            and type(xd_dot) is np.ndarray and xd_dot.shape == sm and xd_dot.dtype is F
+            and type(xd_ddot) is np.ndarray and xd_ddot.shape == sm and xd_ddot.dtype is F
+            and ((type(xd) is pin.SE3) if rot else (type(xd) is np.ndarray and xd.shape == sm and xd.dtype is F))
+            and (f_ext is None or (type(f_ext) is np.ndarray and f_ext.shape == sm and f_ext.dtype is F))
+        ):  # fmt: skip
+            # convert (lists, other dtypes) or raise naming the argument; the kernel reads only this layout
+            q, v, xd, xd_dot, xd_ddot, f_ext = self._converted(q, v, xd, xd_dot, xd_ddot, f_ext)
+        k: Any = self.compiled
+        ct = self.terms
+        model, data, fid = ct.model, ct.data, ct.frame_id
+        _cat(model, data, q, v)  # D, C v + G, joint Jacobians, and the bias accelerations (zero joint acceleration)
+        _ufp(model, data, fid)
+        J6 = _gfj(model, data, fid, _LWA)
+        a6 = _gfca(model, data, fid, _LWA).vector  # Jdot v (computeAllTerms left the bias accelerations)
+        if rot:
+            xp, xR = xd.translation, xd.rotation
+        else:
+            xp, xR = xd, k.xR_none
+        if f_ext is None:
+            if k.needs_f:
+                self.force_compensation.value(None)  # raises: the term needs the sensed force
+            f, fixed = k.zeros_m, k.fixed_nof
+        else:
+            f, fixed = f_ext, k.fixed_f
+        if not k.euclidean:
+            k.ns[2] = pin.difference(model, q, self.null_space.posture)  # type: ignore[union-attr]
+        try:
+            tau = k.kernel(J6, a6, q, v, xp, xR, xd_dot, xd_ddot, f, *fixed)
+        except TypeError:  # a read-only array (the compiled signature takes writable ones): run on copies
+            xp, xR, f = np.array(xp), np.array(xR), np.array(f)
+            tau = k.kernel(J6, a6, np.array(q), np.array(v), xp, xR, np.array(xd_dot), np.array(xd_ddot), f, *fixed)
+        smin, eps, status, axis, _fault = k.out.tolist()
+        ct.sigma_min, ct.eps = smin, eps
+        ct._chol = False
+        ct._Dx = ct._Jbar = ct._hx = ct._h_acc = None
+        if status != 0.0:
+            self._compiled_failure(status, int(axis), q, v, xd, xd_dot, xd_ddot, f_ext)
+        last = self.last
+        last.sigma_min, last.regularized = smin, eps > 0.0
+        return tau
+
+    def _compiled_failure(
+        self, status: float, axis: int, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any
+    ) -> None:
+        """Raise the error of a kernel status (non-finite input, a surface fault, a failed factorization)."""
+        if status == 1.0:
+            self._checked(q, v, xd, xd_dot, xd_ddot, f_ext)  # raises, naming the argument
+            raise InputError("Controller.compute", "input", "is not finite")  # pragma: no cover
+        if status == 2.0:
+            rec = self.compiled.rec  # type: ignore[union-attr]
+            surface = self.law.surface  # type: ignore[attr-defined]
+            surface.evaluate_floats(rec[0].tolist(), rec[1].tolist())  # raises the surface's error
+        what = "D(q)" if status == 3.0 else "J D^-1 J^T"
+        raise TaskError(f"{what} is not positive definite (Cholesky failed)")
+
+    def _converted(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> tuple[Any, ...]:
+        """The arguments of :meth:`compute` as float arrays of the model's shapes, or InputError naming one."""
+        where, name = "Controller.compute", self.robot.name
+        sq, sv, sm = self._shapes
+        q = input_array(where, "q", q, sq, f"nq of {name}")
+        v = input_array(where, "v", v, sv, f"nv of {name}")
+        task = f"task {list(self.robot.task.axes)}"
+        if not self._rot:
+            xd = input_array(where, "xd", xd, sm, task)
+        xd_dot = input_array(where, "xd_dot", xd_dot, sm, task)
+        xd_ddot = input_array(where, "xd_ddot", xd_ddot, sm, task)
+        if f_ext is not None:
+            f_ext = input_array(where, "f_ext", f_ext, sm, task)
+        if self._rot:
+            xd = input_pose(where, "xd", xd)
+        return q, v, xd, xd_dot, xd_ddot, f_ext
+
     def _checked(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> tuple[Any, ...]:
         """The arguments of :meth:`compute`, checked (a fast path for float arrays of the right shapes)."""
         sq, sv, sm = self._shapes
@@ -218,18 +327,7 @@ class Controller:
                 vals += f_ext.tolist()
             ok = math.isfinite(sum(vals))
         if not ok:  # the slow path: convert, or raise naming the argument
-            where, name = "Controller.compute", self.robot.name
-            q = input_array(where, "q", q, sq, f"nq of {name}")
-            v = input_array(where, "v", v, sv, f"nv of {name}")
-            task = f"task {list(self.robot.task.axes)}"
-            if not self._rot:
-                xd = input_array(where, "xd", xd, sm, task)
-            xd_dot = input_array(where, "xd_dot", xd_dot, sm, task)
-            xd_ddot = input_array(where, "xd_ddot", xd_ddot, sm, task)
-            if f_ext is not None:
-                f_ext = input_array(where, "f_ext", f_ext, sm, task)
-            if self._rot:
-                xd = input_pose(where, "xd", xd)
+            return self._converted(q, v, xd, xd_dot, xd_ddot, f_ext)
         return q, v, xd, xd_dot, xd_ddot, f_ext
 
     @property

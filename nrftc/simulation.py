@@ -496,10 +496,10 @@ def simulate(
                 p_des[rows] = xd
                 b_pdes(p_des)
         b_xddot(np.array(xd_dot, dtype=float))
-        b_e(e_k)
-        b_edot(edot_k)
-        b_s(info.s)
-        b_Fx(info.Fx)
+        b_e(e_k.copy())  # copies: the controller's record may be a buffer it overwrites next step
+        b_edot(edot_k.copy())
+        b_s(info.s.copy())
+        b_Fx(info.Fx.copy())
         b_smin(info.sigma_min)
         b_reg(info.regularized)
         if f is not None:

@@ -144,29 +144,62 @@ def states(robot, q0, n, seed=0):
 
 
 def breakdown(name, ctrl, tight, q, v, xd, z, n) -> None:
-    """Print the thread CPU time [us] of the pieces of one ``ctrl.compute`` at one state (each run n times)."""
-    from nrftc.task_dynamics import sigma_min_of
+    """Print the thread CPU time [us] of the pieces of one ``ctrl.compute`` at one state (each run n times).
 
-    ct = ctrl.terms.update(q, v)
+    On the compiled path: the whole step, its four Pinocchio calls, the kernel call alone (with the
+    arguments of that state) and, by difference, the Python around them; then the plain-Python path's
+    step (``NRFTC_JIT=0``) and its main pieces, for comparison.
+    """
+    import os
+
+    from nrftc import kernels
+
+    model, data, fid = ctrl.terms.model, ctrl.terms.data, ctrl.terms.frame_id
+    pieces = {
+        "ctrl.compute (whole step)": lambda: ctrl.compute(0.0, q, v, xd, z, z),
+        "tight step (comparator)": lambda: tight(q, v, xd, z, z),
+    }
+
+    def pin_calls():
+        pin.computeAllTerms(model, data, q, v)
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, LWA)
+        pin.getFrameClassicalAcceleration(model, data, fid, LWA)
+
+    pieces["  Pinocchio calls (4)"] = pin_calls
+    k = ctrl.compiled
+    if k is not None:
+        pin_calls()
+        J6 = pin.getFrameJacobian(model, data, fid, LWA)
+        a6 = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
+        xp, xR = (xd.translation, xd.rotation) if ctrl.robot.task.rotational else (xd, k.xR_none)
+        pieces["  the kernel call (control_step)"] = lambda: k.kernel(J6, a6, q, v, xp, xR, z, z, z, *k.fixed_f)
+    os.environ["NRFTC_JIT"] = "0"
+    kernels.jit_enabled.cache_clear()
+    try:
+        py = nrftc.build_controller(ctrl.robot, ctrl.spec, dt=ctrl.dt)
+    finally:
+        del os.environ["NRFTC_JIT"]
+        kernels.jit_enabled.cache_clear()
+    ct = py.terms.update(q, v)
     pl = ct.placement
     if ctrl.robot.task.rotational:
         e = (pl.translation - xd.translation).tolist() + pin.log3(pl.rotation @ xd.rotation.T).tolist()
     else:
         e = (pl.translation[ctrl.robot.task.index] - xd).tolist()
     ed, zl = (ct.J @ v).tolist(), z.tolist()
-    law = ctrl.law
+    law = py.law
     a, _ = law.acceleration(e, ed, zl, zl)
-    pieces = {
-        "ctrl.compute (whole step)": lambda: ctrl.compute(0.0, q, v, xd, z, z),
-        "tight step (comparator)": lambda: tight(q, v, xd, z, z),
-        "CoreTerms.update": lambda: ct.update(q, v),
-        "  of which sigma_min_of(J)": lambda: sigma_min_of(ct.J),
-        "law.acceleration": lambda: law.acceleration(e, ed, zl, zl),
-        "  of which surface.evaluate_floats": lambda: law.surface.evaluate_floats(e, ed),
-        "  of which robust.compute_floats": lambda: law.robust.compute_floats(e, zl),
-        "CoreTerms.task_force": lambda: ct.task_force(a),
-    }
+    pieces.update(
+        {
+            "plain-Python path (NRFTC_JIT=0)": lambda: py.compute(0.0, q, v, xd, z, z),
+            "  CoreTerms.update": lambda: ct.update(q, v),
+            "  law.acceleration": lambda: law.acceleration(e, ed, zl, zl),
+            "  CoreTerms.task_force": lambda: ct.task_force(a),
+        }
+    )
     print(f"-- {name}: CPU time per call [us] (time.thread_time, median of 5 x {n} calls)")
+    got = {}
     for label, fn in pieces.items():
         runs = []
         for _ in range(5):
@@ -174,7 +207,11 @@ def breakdown(name, ctrl, tight, q, v, xd, z, n) -> None:
             for _ in range(n):
                 fn()
             runs.append((time.thread_time() - t0) / n * 1e6)
-        print(f"   {statistics.median(runs):7.2f}  {label}")
+        got[label] = statistics.median(runs)
+        print(f"   {got[label]:7.2f}  {label}")
+        if label == "  the kernel call (control_step)":
+            rest = got["ctrl.compute (whole step)"] - got["  Pinocchio calls (4)"] - got[label]
+            print(f"   {rest:7.2f}    the rest: argument checks, Python around the calls (by difference)")
 
 
 def main() -> int:

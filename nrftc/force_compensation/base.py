@@ -38,6 +38,14 @@ class ForceCompensation(Plugin, ABC):
         """The registry name of the term (its ``name``)."""
         return self.name
 
+    def affine(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(a, b)`` (m,) each when ``Ff = a + b f_ext`` entry by entry (what the control kernel computes), or None.
+
+        The built-ins are of this form (none: 0, 0; bound: Kf f_bar, 0; measured: 0, Kf); a term that is not
+        returns None and the controller calls :meth:`value` on the plain-Python path.
+        """
+        return None
+
     @abstractmethod
     def value(self, f_ext: np.ndarray | None) -> np.ndarray | None:
         """Return Ff (m,) [N, N m], or None when it is zero.

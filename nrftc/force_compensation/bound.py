@@ -40,6 +40,10 @@ class BoundCompensation(ForceCompensation):
         self.f_bar = self.params["f_bar"]
         self._constant = self.Kf * self.f_bar  # eq. (18)
 
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(a, b)`` with ``Ff = a + b f_ext``: (Kf f_bar, 0)."""
+        return self._constant, np.zeros(self.m)
+
     def value(self, f_ext: np.ndarray | None) -> np.ndarray:
         """Return Kf f_bar (m,) [N]; ``f_ext`` is unused."""
         return self._constant

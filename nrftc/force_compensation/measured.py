@@ -17,6 +17,10 @@ class MeasuredCompensation(ForceCompensation):
     name = "measured"
     PARAMS = (KF,)
 
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(a, b)`` with ``Ff = a + b f_ext``: (0, Kf)."""
+        return np.zeros(self.m), np.full(self.m, float(self.params["Kf"]))
+
     def value(self, f_ext: np.ndarray | None) -> np.ndarray:
         """Return Kf f_ext (m,) [N].
 

@@ -12,6 +12,10 @@ class NoCompensation(ForceCompensation):
 
     name = "none"
 
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(a, b)`` with ``Ff = a + b f_ext``: (0, 0)."""
+        return np.zeros(self.m), np.zeros(self.m)
+
     def value(self, f_ext: np.ndarray | None) -> None:
         """Return None (Ff is zero)."""
         return None

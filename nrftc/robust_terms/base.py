@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -33,10 +33,26 @@ class RobustTerm(Plugin, ABC):
         ConfigError / ParameterError: naming the parameter, its value and the rule.
     """
 
+    #: A built-in's per-axis math, written once: ``AXIS(s, g, z, c) -> (u, z_next)`` on plain floats, with z
+    #: the axis's state (:attr:`state`; a memoryless term ignores it and returns it) and ``c`` the axis's row
+    #: of :meth:`axis_constants`. Written in the subset of Python that numba compiles, so the plain-Python
+    #: path (:meth:`compute_floats`) and the compiled control kernel run the same function. None for a term
+    #: that implements :meth:`compute` (or :meth:`compute_floats`) itself.
+    AXIS: ClassVar[Callable[..., tuple[float, float]] | None] = None
+    #: True if :attr:`AXIS` reads g (then :meth:`compute_floats` refuses g = None).
+    NEEDS_G: ClassVar[bool] = False
+
     def __init__(self, m: int, dt: float, path: str = "params", **params: Any):
         self.m = int(m)
         self.dt = float(dt)
+        #: one float of state per axis (m,) (the super-twisting integral; zeros for a memoryless term)
+        self.state = np.zeros(self.m)
         self._configure(params, path, {"m": self.m, "dt": self.dt})
+        self._rows: list[tuple[float, ...]] = self.axis_constants() if self.AXIS is not None else []
+
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """The constants :attr:`AXIS` reads, one tuple of floats per task axis (m of them)."""
+        raise NotImplementedError(f"{type(self).__name__} sets AXIS but not axis_constants")
 
     @classmethod
     def build(cls, params: Mapping[str, Any], path: str, context: Mapping[str, Any]) -> RobustTerm:
@@ -54,15 +70,32 @@ class RobustTerm(Plugin, ABC):
         """:meth:`compute` on plain floats: u as a list of m floats, for s and g lists of m floats (g may be None).
 
         What the controller calls each step. The built-in terms that run in plain Python floats
-        write their math here and take :meth:`compute` from it (:func:`compute_from_floats`); this
-        default goes the other way, through :meth:`compute`, so a term that implements only
-        :meth:`compute` works.
+        write their math in :attr:`AXIS`, which this runs per axis (advancing :attr:`state`), and take
+        :meth:`compute` from it (:func:`compute_from_floats`); without :attr:`AXIS` it goes through
+        :meth:`compute`, so a term that implements only :meth:`compute` works.
+
+        Raises:
+            ValueError: g is None and the term needs it (:attr:`NEEDS_G`).
         """
-        u = self.compute(np.array(s, dtype=float), None if g is None else np.array(g, dtype=float))
-        return np.asarray(u, dtype=float).tolist()
+        axis = self.AXIS
+        if axis is not None:
+            if g is None:
+                if self.NEEDS_G:
+                    raise ValueError(f"robust term {self.name!r} needs g = ds/d(xddot), the surface's gain")
+                g = [1.0] * self.m
+            z = self.state.tolist()
+            u: list[float] = []
+            for i, (si, gi, c) in enumerate(zip(s, g, self._rows)):
+                ui, z[i] = axis(si, gi, z[i], c)
+                u.append(ui)
+            self.state[:] = z
+            return u
+        ua = self.compute(np.array(s, dtype=float), None if g is None else np.array(g, dtype=float))
+        return np.asarray(ua, dtype=float).tolist()
 
     def reset(self) -> None:
-        """Clear internal state (no-op for memoryless terms)."""
+        """Clear internal state: :attr:`state` = 0 (a subclass with more state extends this)."""
+        self.state[:] = 0.0
 
     def __repr__(self) -> str:
         shown = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.params.items()}

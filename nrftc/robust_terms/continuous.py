@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
 
 from ..params import Number, Param, Vector
-from .base import RobustTerm
+from .base import RobustTerm, compute_from_floats
 
+
+def continuous_axis(s: float, g: float, z: float, c: Any) -> tuple[float, float]:
+    """One axis of eq. (26): ``(-(k1p g s + k2p |s|^upsilon sgn(s)), z)`` for ``c = (k1p, k2p, upsilon)``.
+
+    Memoryless (z returned). Plain floats in the subset numba compiles (the control kernel runs this same
+    function).
+    """
+    sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    return -(c[0] * g * s + c[1] * abs(s) ** c[2] * sg), z  # eq. (26)
 
 class ContinuousTerm(RobustTerm):
     r"""``u = -(k1p g s + k2p |s|^upsilon sgn(s))`` (eq. 26), ``g = lambda2 (gamma/iota) |edot|^(gamma/iota-1)``.
@@ -28,7 +37,11 @@ class ContinuousTerm(RobustTerm):
         Param("upsilon", 0.25, Number(gt=0, lt=1), "", "exponent"),
     )
 
-    def compute(self, s: np.ndarray, g: np.ndarray | None) -> np.ndarray:
-        """Return u (m,) [m/s^2] for s (m,) and g (m,)."""
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(k1p, k2p, upsilon)`` (eq. 26)."""
         P = self.params
-        return -(P["k1p"] * g * s + P["k2p"] * np.abs(s) ** P["upsilon"] * np.sign(s))  # eq. (26)
+        return [(float(a), float(b), float(P["upsilon"])) for a, b in zip(P["k1p"], P["k2p"])]
+
+    AXIS = staticmethod(continuous_axis)
+    NEEDS_G = True
+    compute = compute_from_floats

@@ -2,15 +2,22 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from ..params import Param, Vector
-from .base import RobustTerm
+from .base import RobustTerm, compute_from_floats
 from .sign import SignTerm
 
+
+def saturation_axis(s: float, g: float, z: float, c: Any) -> tuple[float, float]:
+    """One axis of eqs. (27)-(28): ``(-(delta + eta) sat(s / phi_sat), z)`` for ``c = (delta + eta, 1/phi_sat)``.
+
+    Memoryless (z returned). Plain floats in the subset numba compiles (the control kernel runs this same
+    function).
+    """
+    x = s * c[1]
+    sat = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)  # eq. (28)
+    return -c[0] * sat, z  # eq. (27)
 
 class SaturationTerm(RobustTerm):
     r"""``u = -(delta + eta) sat(s)`` (eq. 27), ``sat(s) = sgn(s)`` if ``|s| > phi_sat`` else ``s/phi_sat`` (eq. 28).
@@ -27,12 +34,10 @@ class SaturationTerm(RobustTerm):
         Param("phi_sat", 0.002, Vector(gt=0), "units of s", "boundary-layer thickness (eq. 28)"),
     )
 
-    def setup(self, path: str, context: Mapping[str, Any]) -> None:
-        """Precompute delta + eta and 1/phi_sat."""
-        self._gain = self.params["delta"] + self.params["eta"]
-        self._inv_phi = 1.0 / self.params["phi_sat"]
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(delta + eta, 1/phi_sat)`` (eqs. 27-28)."""
+        P = self.params
+        return [(float(g), 1.0 / float(w)) for g, w in zip(P["delta"] + P["eta"], P["phi_sat"])]
 
-    def compute(self, s: np.ndarray, g: np.ndarray | None) -> np.ndarray:
-        """Return u (m,) [m/s^2] for s (m,) and g (m,)."""
-        sat = np.clip(s * self._inv_phi, -1.0, 1.0)  # eq. (28)
-        return -self._gain * sat  # eq. (27)
+    AXIS = staticmethod(saturation_axis)
+    compute = compute_from_floats

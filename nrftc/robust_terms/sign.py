@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from ..params import Param, Vector
-from .base import RobustTerm
+from .base import RobustTerm, compute_from_floats
 
+
+def sign_axis(s: float, g: float, z: float, c: Any) -> tuple[float, float]:
+    """One axis of eq. (17): ``(-(delta + eta) sgn(s), z)`` for ``c = (delta + eta,)`` (memoryless: z returned).
+
+    Plain floats in the subset numba compiles (the control kernel runs this same function).
+    """
+    sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
+    return -c[0] * sg, z
 
 class SignTerm(RobustTerm):
     r"""``u = -(delta + eta) sgn(s)`` (eq. 17): robust, but chatters.
@@ -26,10 +31,9 @@ class SignTerm(RobustTerm):
         Param("eta", 0.1, Vector(gt=0), "m/s^2", "reaching margin"),
     )
 
-    def setup(self, path: str, context: Mapping[str, Any]) -> None:
-        """Precompute delta + eta."""
-        self._gain = self.params["delta"] + self.params["eta"]
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(delta + eta,)`` (eq. 17)."""
+        return [(float(g),) for g in self.params["delta"] + self.params["eta"]]
 
-    def compute(self, s: np.ndarray, g: np.ndarray | None) -> np.ndarray:
-        """Return u (m,) [m/s^2] for s (m,) and g (m,)."""
-        return -self._gain * np.sign(s)  # eq. (17)
+    AXIS = staticmethod(sign_axis)
+    compute = compute_from_floats

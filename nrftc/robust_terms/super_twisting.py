@@ -3,13 +3,22 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from ..params import Param, Vector
 from .base import RobustTerm, compute_from_floats
+
+
+def super_twisting_axis(s: float, g: float, z: float, c: Any) -> tuple[float, float]:
+    """One axis of eq. (29): ``(u, z_next)`` for s, the integral z_k and ``c = (-k1, k2 dt)``; g is unused.
+
+    ``u = -k1 |s|^(1/2) sgn(s) - z_k``, ``z_{k+1} = z_k + k2 sgn(s) dt``. Plain floats in the subset
+    numba compiles (the control kernel runs this same function).
+    """
+    sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)  # sgn(s)
+    return c[0] * math.sqrt(abs(s)) * sg - z, z + c[1] * sg
 
 
 class SuperTwistingTerm(RobustTerm):
@@ -36,35 +45,18 @@ class SuperTwistingTerm(RobustTerm):
         Param("k2", 11.0, Vector(gt=0), "", "integral gain; >= bound on the uncertainty's rate"),
     )
 
-    def setup(self, path: str, context: Mapping[str, Any]) -> None:
-        """Precompute -k1 and k2 dt per axis (plain floats); z = 0."""
-        self._neg_k1 = (-self.params["k1"]).tolist()
-        self._k2dt = (self.params["k2"] * self.dt).tolist()
-        self._z = [0.0] * self.m
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(-k1, k2 dt)`` (eq. 29 discretized at the control period)."""
+        return [(-float(k1), float(k2) * self.dt) for k1, k2 in zip(self.params["k1"], self.params["k2"])]
 
     @property
     def z(self) -> np.ndarray:
-        """The integral state z_k (m,)."""
-        return np.array(self._z)
+        """The integral state z_k (m,) (a copy of :attr:`state`)."""
+        return self.state.copy()
 
     @z.setter
     def z(self, value: Any) -> None:
-        self._z = np.broadcast_to(np.asarray(value, dtype=float), (self.m,)).tolist()
+        self.state[:] = np.broadcast_to(np.asarray(value, dtype=float), (self.m,))
 
-    def compute_floats(self, s: list[float], g: list[float] | None) -> list[float]:
-        """Return u, a list of m floats [m/s^2], for s (m floats); advances z by one period."""
-        sqrt = math.sqrt
-        u: list[float] = []
-        z_next: list[float] = []
-        for si, zi, nk1, k2dt in zip(s, self._z, self._neg_k1, self._k2dt):
-            sg = (si > 0.0) - (si < 0.0)  # sgn(s)
-            u.append(nk1 * sqrt(abs(si)) * sg - zi)  # eq. (29), uses z_k
-            z_next.append(zi + k2dt * sg)  # z_{k+1} = z_k + k2 sgn(s_k) dt
-        self._z = z_next
-        return u
-
+    AXIS = staticmethod(super_twisting_axis)
     compute = compute_from_floats
-
-    def reset(self) -> None:
-        """Set z = 0."""
-        self._z = [0.0] * self.m

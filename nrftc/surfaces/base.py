@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -37,9 +37,25 @@ class SlidingSurface(Plugin, ABC):
         ConfigError / ParameterError: naming the parameter, its value and the rule.
     """
 
+    #: A built-in's per-axis math, written once: ``AXIS(e, edot, c) -> (s, a_eq, g, fault)`` on plain floats,
+    #: ``c`` the axis's row of :meth:`axis_constants`, ``fault`` 0.0 or the code :meth:`axis_fault` explains.
+    #: Written in the subset of Python that numba compiles, so the plain-Python path (:meth:`evaluate_floats`)
+    #: and the compiled control kernel (:mod:`nrftc.kernels.control`) run the same function. None for a
+    #: surface that implements :meth:`evaluate` (or :meth:`evaluate_floats`) itself.
+    AXIS: ClassVar[Callable[..., tuple[float, float, float, float]] | None] = None
+
     def __init__(self, m: int, path: str = "params", **params: Any):
         self.m = int(m)
         self._configure(params, path, {"m": self.m})
+        self._rows: list[tuple[float, ...]] = self.axis_constants() if self.AXIS is not None else []
+
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """The constants :attr:`AXIS` reads, one tuple of floats per task axis (m of them)."""
+        raise NotImplementedError(f"{type(self).__name__} sets AXIS but not axis_constants")
+
+    def axis_fault(self, code: float, i: int, e: float, edot: float, a_eq: float) -> Exception:
+        """The error for a nonzero fault code of :attr:`AXIS` on axis i (e, edot, a_eq: that axis's values)."""
+        return ValueError(f"{self.name} surface: fault {code:g} on axis {i}")
 
     @classmethod
     def build(cls, params: Mapping[str, Any], path: str, context: Mapping[str, Any]) -> SlidingSurface:
@@ -63,9 +79,26 @@ class SlidingSurface(Plugin, ABC):
 
         What the controller calls each step. The built-in surfaces write their math here, in
         plain Python floats (faster than NumPy on the 2-6 entries of a task), and take
-        :meth:`evaluate` from it (:func:`evaluate_from_floats`); this default goes the other
-        way, through :meth:`evaluate`, so a surface that implements only :meth:`evaluate` works.
+        :meth:`evaluate` from it (:func:`evaluate_from_floats`). With :attr:`AXIS` set it runs
+        that function per axis; otherwise it goes through :meth:`evaluate`, so a surface that
+        implements only :meth:`evaluate` works.
+
+        Raises:
+            SingularityError (or the surface's own error): :attr:`AXIS` reported a fault (:meth:`axis_fault`).
         """
+        axis = self.AXIS
+        if axis is not None:
+            s_l: list[float] = []
+            a_l: list[float] = []
+            g_l: list[float] = []
+            for i, (ei, di, c) in enumerate(zip(e, edot, self._rows)):
+                si, ai, gi, fault = axis(ei, di, c)
+                if fault:
+                    raise self.axis_fault(fault, i, ei, di, ai)
+                s_l.append(si)
+                a_l.append(ai)
+                g_l.append(gi)
+            return s_l, a_l, g_l
         s, a_eq, g = self.evaluate(np.array(e, dtype=float), np.array(edot, dtype=float))
         return np.asarray(s, float).tolist(), np.asarray(a_eq, float).tolist(), np.asarray(g, float).tolist()
 

@@ -5,11 +5,33 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from ..exceptions import ParameterError, SingularityError
 from ..params import Integer, Number, Param, Vector
-from .base import SlidingSurface
+from .base import SlidingSurface, evaluate_from_floats
+
+
+def fts_axis(e: float, edot: float, c: Any) -> tuple[float, float, float, float]:
+    """One axis of eq. (11): ``(s, a_eq, g, fault)`` for e, edot and ``c = (sigma3, sigma4, phi1, p, e_eps, limit)``.
+
+    ``fault`` is 1.0 when e is at numerical zero (``|e| <= e_eps``) while ``edot != 0`` (a_eq unbounded),
+    2.0 when ``|a_eq| > limit``, else 0.0 (:meth:`FTSSurface.axis_fault` words them). Plain floats in the
+    subset numba compiles (the control kernel runs this same function).
+    """
+    sigma3 = c[0]
+    sigma4 = c[1]
+    phi1 = c[2]
+    p = c[3]
+    ae = abs(e)
+    sg = 1.0 if e > 0.0 else (-1.0 if e < 0.0 else 0.0)
+    s = edot + sigma3 * ae**phi1 * sg + sigma4 * ae**p * sg  # eq. (11)
+    moving = edot != 0.0
+    if ae <= c[4] and moving:
+        return s, 0.0, 1.0, 1.0
+    coeff = sigma3 * phi1 * ae ** (phi1 - 1.0) + sigma4 * p * (ae if moving else 1.0) ** (p - 1.0)
+    a_eq = -coeff * edot
+    if abs(a_eq) > c[5]:
+        return s, a_eq, 1.0, 2.0
+    return s, a_eq, 1.0, 0.0
 
 
 class FTSSurface(SlidingSurface):
@@ -52,33 +74,26 @@ class FTSSurface(SlidingSurface):
             raise ParameterError(f"{path}.alpha2", a, f"alpha2/beta2 = {a}/{b} must satisfy 0 < alpha2/beta2 < 1")
         return values
 
-    def setup(self, path: str, context: Mapping[str, Any]) -> None:
-        """Precompute p = alpha2/beta2."""
-        self._p = self.params["alpha2"] / self.params["beta2"]
-
-    def evaluate(self, e: np.ndarray, edot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(s, a_eq, g)`` (m,) each; raises SingularityError near the singular set."""
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(sigma3, sigma4, phi1, p, e_eps, singular_limit)`` with ``p = alpha2/beta2`` (eq. 11)."""
         P = self.params
-        p, phi1 = self._p, P["phi1"]
-        ae = np.abs(e)
-        sg = np.sign(e)
-        s = edot + P["sigma3"] * ae**phi1 * sg + P["sigma4"] * ae**p * sg  # eq. (11)
-        moving = edot != 0.0
-        at_zero = (ae <= P["e_eps"]) & moving
-        if np.any(at_zero):
-            i = int(np.flatnonzero(at_zero)[0])
-            raise SingularityError(
-                f"FTSMC surface (eq. 11) is singular on axis {i}: e = {e[i]:.3g} (at zero) with edot = {edot[i]:.4g}, "
+        p = P["alpha2"] / P["beta2"]
+        rest = (float(P["phi1"]), p, float(P["e_eps"]), float(P["singular_limit"]))
+        return [(float(s3), float(s4), *rest) for s3, s4 in zip(P["sigma3"], P["sigma4"])]
+
+    def axis_fault(self, code: float, i: int, e: float, edot: float, a_eq: float) -> Exception:
+        """The :class:`SingularityError` of fault 1 (e at zero while moving) or 2 (|a_eq| over the limit)."""
+        P = self.params
+        if code == 1.0:
+            p = P["alpha2"] / P["beta2"]
+            return SingularityError(
+                f"FTSMC surface (eq. 11) is singular on axis {i}: e = {e:.3g} (at zero) with edot = {edot:.4g}, "
                 f"so |e|^(alpha2/beta2 - 1) = |e|^({p - 1:.3f}) is unbounded"
             )
-        with np.errstate(divide="ignore"):
-            coeff = P["sigma3"] * phi1 * ae ** (phi1 - 1.0) + P["sigma4"] * p * np.where(moving, ae, 1.0) ** (p - 1.0)
-        a_eq = -coeff * edot
-        big = np.abs(a_eq) > P["singular_limit"]
-        if np.any(big):
-            i = int(np.flatnonzero(big)[0])
-            raise SingularityError(
-                f"FTSMC surface (eq. 11) is singular on axis {i}: e = {e[i]:.3g}, edot = {edot[i]:.4g} need "
-                f"|a_eq| = {abs(a_eq[i]):.3g} > singular_limit {P['singular_limit']:.3g} m/s^2"
-            )
-        return s, a_eq, np.ones(self.m)
+        return SingularityError(
+            f"FTSMC surface (eq. 11) is singular on axis {i}: e = {e:.3g}, edot = {edot:.4g} need "
+            f"|a_eq| = {abs(a_eq):.3g} > singular_limit {P['singular_limit']:.3g} m/s^2"
+        )
+
+    AXIS = staticmethod(fts_axis)
+    evaluate = evaluate_from_floats

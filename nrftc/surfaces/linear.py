@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
 
 from ..params import Param, Vector
-from .base import SlidingSurface
+from .base import SlidingSurface, evaluate_from_floats
+
+
+def linear_axis(e: float, edot: float, c: Any) -> tuple[float, float, float, float]:
+    """One axis of eq. (9): ``(s, a_eq, g, 0.0) = (edot + sigma1 e, -sigma1 edot, 1, 0)`` for ``c = (sigma1,)``.
+
+    Plain floats in the subset numba compiles (the control kernel runs this same function).
+    """
+    return edot + c[0] * e, -c[0] * edot, 1.0, 0.0
 
 
 class LinearSurface(SlidingSurface):
@@ -21,8 +29,9 @@ class LinearSurface(SlidingSurface):
     equation = "9"
     PARAMS = (Param("sigma1", 5.0, Vector(gt=0), "1/s", "slope of s = edot + sigma1 e"),)
 
-    def evaluate(self, e: np.ndarray, edot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(s, a_eq, g)`` (m,) each for e (m,), edot (m,)."""
-        sigma1 = self.params["sigma1"]
-        s = edot + sigma1 * e  # eq. (9)
-        return s, -sigma1 * edot, np.ones(self.m)
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(sigma1,)`` (eq. 9)."""
+        return [(float(s1),) for s1 in self.params["sigma1"]]
+
+    AXIS = staticmethod(linear_axis)
+    evaluate = evaluate_from_floats

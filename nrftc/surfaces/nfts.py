@@ -23,6 +23,25 @@ def check_nfts_exponents(gamma: Any, iota: Any, phi: Any, path: str) -> tuple[in
     return g, i, ph
 
 
+def nfts_axis(e: float, edot: float, c: Any) -> tuple[float, float, float, float]:
+    """One axis of eqs. (12), (13), (15): ``(s, a_eq, g, 0.0)`` for e [m], edot [m/s] and the axis's constants c.
+
+    ``c = (lambda1, lambda2, lambda2 p, lambda1 phi, 1/(lambda2 p), phi - 1, p - 1, 2 - p)``, ``p = gamma/iota``
+    (:meth:`NFTSSurface.axis_constants`). Plain floats in the subset numba compiles: the control kernel runs
+    this same function.
+    """
+    l1 = c[0]
+    l2 = c[1]
+    ae_phim1 = abs(e) ** c[5]  # |e|^(phi-1)
+    ad = abs(edot)
+    ad_pm1 = ad ** c[6]  # |edot|^(p-1)
+    # eq. (12): e + lambda1 |e|^phi sgn(e) + lambda2 |edot|^p sgn(edot)
+    s = e + l1 * ae_phim1 * e + l2 * ad_pm1 * edot
+    # eq. (15), bracket: -(1/(lambda2 p)) (1 + lambda1 phi |e|^(phi-1)) |edot|^(2-p) sgn(edot)
+    a_eq = -c[4] * (1.0 + c[3] * ae_phim1) * math.copysign(ad ** c[7], edot) if edot != 0.0 else 0.0
+    return s, a_eq, c[2] * ad_pm1, 0.0  # g: eq. (13)
+
+
 class NFTSSurface(SlidingSurface):
     r"""``s = e + lambda1 |e|^phi sgn(e) + lambda2 |edot|^(gamma/iota) sgn(edot)`` (eq. 12).
 
@@ -57,37 +76,15 @@ class NFTSSurface(SlidingSurface):
         check_nfts_exponents(values["gamma"], values["iota"], values["phi"], path)
         return values
 
-    def setup(self, path: str, context: Mapping[str, Any]) -> None:
-        """Precompute the per-axis constants of eqs. (12), (13), (15)."""
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(l1, l2, l2 p, l1 phi, 1/(l2 p), phi - 1, p - 1, 2 - p)``, ``p = gamma/iota`` (eqs. 12-15)."""
         P = self.params
         p = P["gamma"] / P["iota"]
-        self._p = p
-        # per-axis constants as plain floats: the per-step math below runs in Python floats,
-        # which for the small m of a task (2-6) is faster than numpy's per-call overhead
-        self._axes = [
-            (float(l1), float(l2), float(l2) * p, float(l1) * P["phi"], 1.0 / (float(l2) * p))
+        phi = float(P["phi"])
+        return [
+            (float(l1), float(l2), float(l2) * p, float(l1) * phi, 1.0 / (float(l2) * p), phi - 1.0, p - 1.0, 2.0 - p)
             for l1, l2 in zip(P["lambda1"], P["lambda2"])
         ]
-        self._phim1 = P["phi"] - 1.0
-        self._pm1 = p - 1.0
-        self._2mp = 2.0 - p
 
-    def evaluate_floats(self, e: list[float], edot: list[float]) -> tuple[list[float], list[float], list[float]]:
-        """Return ``(s, a_eq, g)``, lists of m floats, for e, edot lists of m floats (eqs. 12, 13, 15)."""
-        phim1, pm1, twomp = self._phim1, self._pm1, self._2mp
-        copysign = math.copysign
-        s: list[float] = []
-        a_eq: list[float] = []
-        g: list[float] = []
-        for ei, di, (l1, l2, l2p, l1phi, inv_l2p) in zip(e, edot, self._axes):
-            ae_phim1 = abs(ei) ** phim1  # |e|^(phi-1)
-            ad = abs(di)
-            ad_pm1 = ad**pm1  # |edot|^(p-1)
-            # eq. (12): e + lambda1 |e|^phi sgn(e) + lambda2 |edot|^p sgn(edot)
-            s.append(ei + l1 * ae_phim1 * ei + l2 * ad_pm1 * di)
-            # eq. (15), bracket: -(1/(lambda2 p)) (1 + lambda1 phi |e|^(phi-1)) |edot|^(2-p) sgn(edot)
-            a_eq.append(-inv_l2p * (1.0 + l1phi * ae_phim1) * copysign(ad**twomp, di) if di else 0.0)
-            g.append(l2p * ad_pm1)  # eq. (13)
-        return s, a_eq, g
-
+    AXIS = staticmethod(nfts_axis)
     evaluate = evaluate_from_floats

@@ -5,11 +5,21 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from ..exceptions import ParameterError
 from ..params import Integer, Param, Vector
-from .base import SlidingSurface
+from .base import SlidingSurface, evaluate_from_floats
+
+
+def nts_axis(e: float, edot: float, c: Any) -> tuple[float, float, float, float]:
+    """One axis of eq. (10): ``(s, a_eq, g, 0.0)`` for e, edot and ``c = (sigma2, p, sigma2 p, 2 - p, p - 1)``.
+
+    Plain floats in the subset numba compiles (the control kernel runs this same function).
+    """
+    ad = abs(edot)
+    sg = 1.0 if edot > 0.0 else (-1.0 if edot < 0.0 else 0.0)
+    s = e + c[0] * ad ** c[1] * sg  # eq. (10)
+    a_eq = -(ad ** c[3]) * sg / c[2]  # makes sdot = 0
+    return s, a_eq, c[2] * ad ** c[4], 0.0
 
 
 class NTSSurface(SlidingSurface):
@@ -39,17 +49,10 @@ class NTSSurface(SlidingSurface):
             raise ParameterError(f"{path}.alpha1", a, f"alpha1/beta1 = {a}/{b} must satisfy 1 < alpha1/beta1 < 2")
         return values
 
-    def setup(self, path: str, context: Mapping[str, Any]) -> None:
-        """Precompute p = alpha1/beta1."""
-        self._p = self.params["alpha1"] / self.params["beta1"]
+    def axis_constants(self) -> list[tuple[float, ...]]:
+        """Per axis ``(sigma2, p, sigma2 p, 2 - p, p - 1)`` with ``p = alpha1/beta1`` (eq. 10)."""
+        p = self.params["alpha1"] / self.params["beta1"]
+        return [(float(s2), p, float(s2) * p, 2.0 - p, p - 1.0) for s2 in self.params["sigma2"]]
 
-    def evaluate(self, e: np.ndarray, edot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(s, a_eq, g)`` (m,) each for e (m,), edot (m,)."""
-        p = self._p
-        sigma2 = self.params["sigma2"]
-        ad = np.abs(edot)
-        sg = np.sign(edot)
-        s = e + sigma2 * ad**p * sg  # eq. (10)
-        g = sigma2 * p * ad ** (p - 1.0)
-        a_eq = -(ad ** (2.0 - p)) * sg / (sigma2 * p)
-        return s, a_eq, g
+    AXIS = staticmethod(nts_axis)
+    evaluate = evaluate_from_floats

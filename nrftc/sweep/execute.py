@@ -30,6 +30,7 @@ from typing import Any
 
 from .._io import atomic_write_text
 from ..exceptions import NrftcError
+from ..kernels import warm
 from . import results as res
 from .points import Point, Prepared, expand, prepare, resolve_points
 from .spec import SchedulerUnreachable, SweepSpec, check_point_limit, load_sweep, parse_sweep
@@ -199,6 +200,7 @@ def connect(scheduler: str | None, workers: int | None, quiet: bool = True):
             log.setLevel(old)
         return client, None
     n = workers or os.cpu_count() or 1
+    warm()  # compile the control kernel once here, so the workers load it from the cache
     cluster = LocalCluster(
         n_workers=n,
         threads_per_worker=1,
