@@ -134,9 +134,9 @@ def compiled_step(ctrl: Any, builtin_null_space: bool) -> CompiledStep | None:
     ct = ctrl.terms
     if ct.with_cx or ct._square:
         return None
-    from .control import ROBUST_AXES, SURFACE_AXES, control_step
+    from .control import ROBUST_AXES, SURFACE_AXES, control_step, nrftc_axis
 
-    if surface.AXIS not in SURFACE_AXES or robust.AXIS not in ROBUST_AXES:
+    if surface.AXIS not in SURFACE_AXES or robust.AXIS not in ROBUST_AXES or law.AXIS is not nrftc_axis:
         return None
     rows = np.arange(6)[ct.rows]
     return CompiledStep(ctrl, control_step, rows)

@@ -12,8 +12,9 @@ between and no allocation but the returned torque:
 * ``X = D^-1 J^T`` and ``Lambda^-1 = J X`` by Cholesky factorizations (the task inertia is never formed);
 * the surface (eqs. 9-12) and robust term (eqs. 17, 26, 27, 29) per axis: the built-ins' own ``AXIS``
   functions, compiled here (the plain-Python path runs the same functions);
-* ``a = xd_ddot + a_eq + u`` (eqs. 15-16), ``Fx = Dx (a + J D^-1 (C v + G) - Jdot v)`` (= ``Dx a + hx``),
-  ``Ff = a_f + b_f f_ext`` (eq. 18), and ``tau = J^T (Fx + Ff) [- J^T Jbar^T tau_0 + tau_0]``.
+* ``a = xd_ddot + a_eq + u`` (eqs. 15-16, the law's ``AXIS``),
+  ``Fx = Dx (a + J D^-1 (C v + G) - Jdot v)`` (= ``Dx a + hx``), ``Ff = a_f + b_f f_ext`` (eq. 18),
+  and ``tau = J^T (Fx + Ff) [- J^T Jbar^T tau_0 + tau_0]``.
 
 The arithmetic is the plain-Python path's, in the same order, except the linear algebra (hand-written
 Cholesky solves and sums instead of Eigen's and BLAS's): the torque agrees with the plain-Python path to
@@ -31,6 +32,7 @@ import math
 
 import numpy as np
 
+from ..laws.sliding import nrftc_axis
 from ..robust_terms.continuous import continuous_axis
 from ..robust_terms.saturation import saturation_axis
 from ..robust_terms.sign import sign_axis
@@ -47,7 +49,7 @@ SURFACE_AXES = (nfts_axis, nts_axis, fts_axis, linear_axis)
 ROBUST_AXES = (super_twisting_axis, sign_axis, saturation_axis, continuous_axis)
 
 # the cached kernels compile these functions in: an edit to their files must discard the cache too
-drop_stale_cache(__file__, [inspect.getfile(f) for f in (*SURFACE_AXES, *ROBUST_AXES)])
+drop_stale_cache(__file__, [inspect.getfile(f) for f in (*SURFACE_AXES, *ROBUST_AXES, nrftc_axis)])
 _inline = {"inline": "always", "cache": True}
 _nfts = njit(**_inline)(nfts_axis)
 _nts = njit(**_inline)(nts_axis)
@@ -57,6 +59,7 @@ _st = njit(**_inline)(super_twisting_axis)
 _sign = njit(**_inline)(sign_axis)
 _sat = njit(**_inline)(saturation_axis)
 _cont = njit(**_inline)(continuous_axis)
+_law = njit(**_inline)(nrftc_axis)
 
 # I (int64): the layout of the integer settings array
 I_M, I_NV, I_ROT, I_SURFACE, I_ROBUST, I_NULL, I_EUCLID, I_CHECK, I_HAS_F, I_ROWS = range(10)
@@ -358,7 +361,7 @@ def control_step(
         acc = 0.0  # rhs = (J D^-1 (C v + G) - Jdot v) + a, a = xd_ddot + a_eq + u (eqs. 15-16)
         for k in range(nv):
             acc += X[k, i] * nle[k]
-        Fx[i] = (acc - jdv[i]) + (xd_ddot[i] + a_eq[i] + u)
+        Fx[i] = (acc - jdv[i]) + _law(xd_ddot[i], a_eq[i], u)
     cho_solve(Lc, m, Fx, Fx)  # Fx = Dx a + hx
     for i in range(m):  # + Ff (eq. 18)
         ff = CF[0, i]

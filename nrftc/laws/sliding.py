@@ -9,6 +9,14 @@ from ..surfaces import SURFACES, SlidingSurface
 from .base import AccelerationLaw, Part
 
 
+def nrftc_axis(xd_ddot: float, a_eq: float, u: float) -> float:
+    """One axis of eqs. (15)-(16) in acceleration form: ``a = xd_ddot + a_eq + u``, so ``Fx = Dx a + hx``.
+
+    Plain floats in the subset numba compiles (the control kernel runs this same function).
+    """
+    return xd_ddot + a_eq + u
+
+
 class NRFTCLaw(AccelerationLaw):
     r"""``Fx = Feq + Fre`` (eq. 16; the controller adds ``Ff``, eq. 18).
 
@@ -25,6 +33,8 @@ class NRFTCLaw(AccelerationLaw):
 
     surface: SlidingSurface
     robust: RobustTerm
+    #: the per-axis composition, written once (:func:`nrftc_axis`; the control kernel compiles it)
+    AXIS = staticmethod(nrftc_axis)
 
     def acceleration(
         self, e: list[float], edot: list[float], xd_dot: list[float], xd_ddot: list[float]
@@ -33,7 +43,8 @@ class NRFTCLaw(AccelerationLaw):
         s, a_eq, g = self.surface.evaluate_floats(e, edot)
         u = self.robust.compute_floats(s, g)
         # eq. (15): Dx (xd_ddot + a_eq) + hx, plus eq. (17)/(29)'s Fre = Dx u
-        return [xdd + ae + ui for xdd, ae, ui in zip(xd_ddot, a_eq, u)], s
+        axis = self.AXIS
+        return [axis(xdd, ae, ui) for xdd, ae, ui in zip(xd_ddot, a_eq, u)], s
 
 
 class NTSMCLaw(NRFTCLaw):
