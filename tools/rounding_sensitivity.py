@@ -1,15 +1,17 @@
 #!/usr/bin/env python3
-"""How much a config's results move when the start state moves by one unit in the last place.
+"""How much a config's results move when the plant moves by one unit in the last place.
 
 A change that alters only the last bits of a control step (another summation order, a compiled
 kernel) moves a sliding-mode run by however much the run amplifies rounding: little for a smooth
 law, a lot where the robust term switches sign every few steps (chattering) or sensor noise drives
 it. This measures that amplification directly, with the code as it is: each controller of the
-config runs twice, once from ``q0`` and once from ``q0`` with every entry moved to the next float
-(``np.nextafter``, about 1e-16 relative), and the tool prints the largest difference of the logs
-(relative to each array's largest magnitude) and of the metrics, as ``tools/compare_runs.py`` does
-for two runs. Compare its figures with those of ``compare_runs.py`` for a change: a change whose
-differences are of the same size as one ulp of the start state's is rounding, not a new behaviour.
+config runs twice, once as configured and once with the plant's first link mass moved to the next
+float (``np.nextafter``, 1e-16 relative: a rounding-sized change of every step's dynamics, as a
+change of summation order is; a one-ulp change of the start state alone can be damped out by the
+transient before the sliding phase, where the amplification happens), and the tool prints the
+largest difference of the logs (relative to each array's largest magnitude) and of the metrics, as
+``tools/compare_runs.py`` does for two runs. Compare its figures with those of ``compare_runs.py``
+for a change: differences of the same size as this one-ulp plant's are rounding, not a new behaviour.
 
 Usage::
 
@@ -41,15 +43,18 @@ def main() -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override")
     args = ap.parse_args()
     exp = load_experiment(args.config, overrides=args.set)
-    q0 = exp.q0.copy()
+    inertias = exp.plant_model.inertias
+    body = next(j for j in range(1, len(inertias)) if inertias[j].mass > 0)
+    mass = inertias[body].mass
     for i, (name, _) in enumerate(exp.controller_specs):
         if args.controller and name not in args.controller:
             continue
         runs = []
-        for start in (q0, np.nextafter(q0, np.inf)):
-            exp.q0 = start
+        for value in (mass, float(np.nextafter(mass, np.inf))):
+            inertia = inertias[body]
+            inertia.mass = value
+            exp.plant_model.inertias[body] = inertia
             runs.append(run_controller(exp, exp.build_controllers()[i]))
-        exp.q0 = q0
         (la, ma), (lb, mb) = runs
         diffs = []
         for key, x in la.arrays().items():
