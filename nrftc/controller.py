@@ -22,11 +22,13 @@ from .task_dynamics import CoreTerms
 
 _log3 = pin.log3
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_cat, _ufp, _gfj, _gfca = (
+_cat, _ufp, _gfj, _gfca, _gfjtv, _ccm = (
     pin.computeAllTerms,
     pin.updateFramePlacement,
     pin.getFrameJacobian,
     pin.getFrameClassicalAcceleration,
+    pin.getFrameJacobianTimeVariation,
+    pin.computeCoriolisMatrix,
 )
 
 SPEC_KEYS = ("name", "law", "surface", "robust", "force_compensation", "params", "null_space")
@@ -247,7 +249,11 @@ class Controller:
         _cat(model, data, q, v)  # D, C v + G, joint Jacobians, and the bias accelerations (zero joint acceleration)
         _ufp(model, data, fid)
         J6 = _gfj(model, data, fid, _LWA)
-        a6 = _gfca(model, data, fid, _LWA).vector  # Jdot v (computeAllTerms left the bias accelerations)
+        if k.lsmc:  # LSMC's Cx needs Jdot itself (computeAllTerms filled data.dJ) and the Coriolis matrix
+            a6 = _gfjtv(model, data, fid, _LWA)
+            _ccm(model, data, q, v)  # into data.C, a live view among the kernel's fixed arguments
+        else:
+            a6 = _gfca(model, data, fid, _LWA).vector  # Jdot v (computeAllTerms left the bias accelerations)
         if rot:
             xp, xR = xd.translation, xd.rotation
         else:
@@ -267,8 +273,10 @@ class Controller:
             tau = k.kernel(J6, a6, np.array(q), np.array(v), xp, xR, np.array(xd_dot), np.array(xd_ddot), f, *fixed)
         smin, eps, status, axis, _fault = k.out.tolist()
         ct.sigma_min, ct.eps = smin, eps
-        ct._chol = False
+        ct._chol = ct._explicit = False
         ct._Dx = ct._Jbar = ct._hx = ct._h_acc = None
+        if k.lsmc:
+            ct._Dx, ct.Cx = k.Dx, k.Cx
         if status != 0.0:
             self._compiled_failure(status, int(axis), q, v, xd, xd_dot, xd_ddot, f_ext)
         last = self.last

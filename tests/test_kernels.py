@@ -151,7 +151,8 @@ def _agree(fast, slow, robot, n=40, seed=0, f=True):
         assert fast.last.regularized == slow.last.regularized
         assert np.allclose(fast.terms.Dx, slow.terms.Dx, rtol=1e-10, atol=1e-12)  # the record stays usable
         assert np.allclose(fast.terms.hx, slow.terms.hx, rtol=1e-10, atol=1e-10)
-    assert np.allclose(fast.law.robust.state, slow.law.robust.state, rtol=1e-12, atol=1e-14)
+    state = (lambda c: c.law.fr.state) if fast.compiled.lsmc else (lambda c: c.law.robust.state)
+    assert np.allclose(state(fast), state(slow), rtol=1e-12, atol=1e-14)
 
 
 @pytest.mark.parametrize("surface", sorted(SURFACE_PARAMS))
@@ -183,6 +184,17 @@ def test_non_euclidean_arm_and_a_partial_rotational_task(python_path):
     assert kinova.nq != kinova.nv
     fast, slow = _pair(kinova, {"law": "nrftc", "null_space": {"kp": 10.0}}, python_path)
     _agree(fast, slow, kinova, seed=3)
+
+
+@pytest.mark.parametrize("arm", ["two_link", "ur5_pose", "panda_pose"])
+def test_lsmc_compiled_equals_plain_python_square_and_redundant(arm, request, python_path):
+    robot = request.getfixturevalue(arm)
+    spec = {"law": "lsmc", **({"null_space": {"kp": 20.0}} if robot.is_redundant else {})}
+    fast, slow = _pair(robot, spec, python_path)
+    assert fast.compiled.lsmc
+    _agree(fast, slow, robot, seed=4, f=False)
+    assert np.allclose(fast.terms.Cx, slow.terms.Cx, rtol=1e-9, atol=1e-9)
+    assert np.allclose(fast.law.fr.state, slow.law.fr.state, rtol=1e-12, atol=1e-14)
 
 
 def test_singular_jacobian_is_damped_like_the_plain_path(two_link, python_path):
@@ -241,8 +253,6 @@ def test_user_surface_and_overridden_float_method_run_on_the_python_path(two_lin
             assert c.compiled is None
             assert np.all(np.isfinite(c.compute(0.0, np.array([0.3, 1.2]), np.zeros(2), np.array([0.6, 0.6]),
                                                 np.zeros(2), np.zeros(2))))  # fmt: skip
-        lsmc = nrftc.build_controller(two_link, {"law": "lsmc"}, dt=1e-3)
-        assert lsmc.compiled is None
     finally:
         SURFACES.pop("mine_kernel_test", None)
         SURFACES.pop("tweaked_kernel_test", None)

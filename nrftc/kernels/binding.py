@@ -39,6 +39,7 @@ class CompiledStep:
             (they differ in the "has a force" flag only).
         out: ``[sigma_min, eps, status, axis, fault]`` (5,), written by each call.
         rec: ``[e, edot, s, Fx]`` (4, m), written by each call (the controller's ``last`` views its rows).
+        lsmc: the kernel is LSMC's (eq. 32; it reads the Coriolis matrix and Jdot); Dx, Cx: its (m, m) outputs.
         xR_none: a (3, 3) placeholder for tasks without rotation.
         zeros_m: (m,) zeros, the force of a call without one.
         needs_f: True if the force compensation reads the sensed force (``b != 0``).
@@ -47,20 +48,26 @@ class CompiledStep:
         euclidean: the configuration space is a plain vector space (``q_posture - q`` is a difference).
     """
 
-    def __init__(self, ctrl: Any, kernel: Any, rows: np.ndarray):
+    def __init__(self, ctrl: Any, kernel: Any, rows: np.ndarray, lsmc: bool = False):
         from .control import I_CHECK, I_EUCLID, I_HAS_F, I_NULL, I_ROBUST, I_ROT, I_SURFACE, ROBUST_AXES, SURFACE_AXES
 
         law, ct = ctrl.law, ctrl.terms
         m, nv = ct.m, ct.nv
         self.kernel = kernel
-        surface, robust = law.surface, law.robust
+        self.lsmc = lsmc
+        self.Dx: np.ndarray | None = None
+        self.Cx: np.ndarray | None = None
         ns = ctrl.null_space
         self.euclidean = ns is None or ns._euclidean
         I = np.zeros(9 + m, dtype=np.int64)
         I[0], I[1] = m, nv
         I[I_ROT] = int(ctrl.robot.task.rotational)
-        I[I_SURFACE] = SURFACE_AXES.index(surface.AXIS)
-        I[I_ROBUST] = ROBUST_AXES.index(robust.AXIS)
+        if lsmc:  # eq. (32): its own (sigma1, Kp) and the super-twisting force's constants
+            CS, CR, z = _constants(law._rows, m), _constants(law.fr._rows, m), law.fr.state
+        else:
+            I[I_SURFACE] = SURFACE_AXES.index(law.surface.AXIS)
+            I[I_ROBUST] = ROBUST_AXES.index(law.robust.AXIS)
+            CS, CR, z = _constants(law.surface._rows, m), _constants(law.robust._rows, m), law.robust.state
         I[I_NULL] = int(ns is not None)
         I[I_EUCLID] = int(self.euclidean)
         I[I_CHECK] = 1
@@ -70,8 +77,6 @@ class CompiledStep:
         self.I_f = I.copy()
         self.I_f[I_HAS_F] = 1
         P = np.array([ct.sigma_threshold, ct.damping])
-        CS = _constants(surface._rows, m)
-        CR = _constants(robust._rows, m)
         a, b = ctrl.force_compensation.affine()
         CF = np.array([np.broadcast_to(np.asarray(a, float), (m,)), np.broadcast_to(np.asarray(b, float), (m,))])
         self.needs_f = bool(np.any(CF[1] != 0.0))
@@ -89,8 +94,12 @@ class CompiledStep:
         self.xR_none = np.eye(3)
         self.zeros_m = np.zeros(m)
         pl = ct.placement  # live views into the controller's pin.Data (updated by every Pinocchio call)
-        tail = (CS, CR, robust.state, CF, NS, ct.J, ct.Jdot_v, ct.MiJT, ct._lam_inv, W, self.out, self.rec)
-        head = (ct.M, ct.nle, pl.translation, pl.rotation)
+        tail: tuple[Any, ...] = (CS, CR, z, CF, NS, ct.J, ct.Jdot_v, ct.MiJT, ct._lam_inv, W, self.out, self.rec)
+        head: tuple[Any, ...] = (ct.M, ct.nle, pl.translation, pl.rotation)
+        if lsmc:  # the Coriolis matrix (a live view, filled by computeCoriolisMatrix) and the [Dx; Cx] buffer
+            DC = np.zeros((2 * m, m))
+            self.Dx, self.Cx = DC[:m], DC[m:]
+            head, tail = (ct.data.C, *head), (*tail, DC)
         self.fixed_nof = (*head, self.I_nof, P, *tail)
         self.fixed_f = (*head, self.I_f, P, *tail)
 
@@ -117,26 +126,34 @@ def compiled_step(ctrl: Any, builtin_null_space: bool) -> CompiledStep | None:
     """
     if not jit_enabled() or not builtin_null_space:
         return None
+    from ..laws.lsmc import LSMCLaw
     from ..laws.sliding import NRFTCLaw
     from ..robust_terms.base import RobustTerm
+    from ..robust_terms.super_twisting import SuperTwistingTerm
     from ..surfaces.base import SlidingSurface
 
-    law = ctrl.law
+    law, fc = ctrl.law, ctrl.force_compensation
+    if _defined_by(type(fc), "affine") is not _defined_by(type(fc), "value") or fc.affine() is None:
+        return None
+    ct = ctrl.terms
+    rows = np.arange(6)[ct.rows]
+    if isinstance(law, LSMCLaw):
+        if _defined_by(type(law), "force") is not LSMCLaw or type(law.fr) is not SuperTwistingTerm:
+            return None
+        from .control import lsmc_axis, lsmc_step
+
+        return CompiledStep(ctrl, lsmc_step, rows, lsmc=True) if law.AXIS is lsmc_axis else None
     if not isinstance(law, NRFTCLaw) or _defined_by(type(law), "acceleration") is not NRFTCLaw:
         return None
-    surface, robust, fc = law.surface, law.robust, ctrl.force_compensation
+    surface, robust = law.surface, law.robust
     if _defined_by(type(surface), "evaluate_floats") is not SlidingSurface:
         return None
     if _defined_by(type(robust), "compute_floats") is not RobustTerm:
         return None
-    if _defined_by(type(fc), "affine") is not _defined_by(type(fc), "value") or fc.affine() is None:
-        return None
-    ct = ctrl.terms
     if ct.with_cx or ct._square:
         return None
     from .control import ROBUST_AXES, SURFACE_AXES, control_step, nrftc_axis
 
     if surface.AXIS not in SURFACE_AXES or robust.AXIS not in ROBUST_AXES or law.AXIS is not nrftc_axis:
         return None
-    rows = np.arange(6)[ct.rows]
     return CompiledStep(ctrl, control_step, rows)

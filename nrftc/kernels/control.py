@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from ..laws.lsmc import lsmc_axis
 from ..laws.sliding import nrftc_axis
 from ..robust_terms.continuous import continuous_axis
 from ..robust_terms.saturation import saturation_axis
@@ -49,7 +50,7 @@ SURFACE_AXES = (nfts_axis, nts_axis, fts_axis, linear_axis)
 ROBUST_AXES = (super_twisting_axis, sign_axis, saturation_axis, continuous_axis)
 
 # the cached kernels compile these functions in: an edit to their files must discard the cache too
-drop_stale_cache(__file__, [inspect.getfile(f) for f in (*SURFACE_AXES, *ROBUST_AXES, nrftc_axis)])
+drop_stale_cache(__file__, [inspect.getfile(f) for f in (*SURFACE_AXES, *ROBUST_AXES, nrftc_axis, lsmc_axis)])
 _inline = {"inline": "always", "cache": True}
 _nfts = njit(**_inline)(nfts_axis)
 _nts = njit(**_inline)(nts_axis)
@@ -60,6 +61,7 @@ _sign = njit(**_inline)(sign_axis)
 _sat = njit(**_inline)(saturation_axis)
 _cont = njit(**_inline)(continuous_axis)
 _law = njit(**_inline)(nrftc_axis)
+_lsmc = njit(**_inline)(lsmc_axis)
 
 # I (int64): the layout of the integer settings array
 I_M, I_NV, I_ROT, I_SURFACE, I_ROBUST, I_NULL, I_EUCLID, I_CHECK, I_HAS_F, I_ROWS = range(10)
@@ -238,20 +240,146 @@ def cho_solve(L, n, b, x):
         x[i] = acc / L[i, i]
 
 
+@njit(cache=True)
+def _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
+    """True if every input the step reads is finite (always True when ``I[I_CHECK]`` is 0)."""
+    if I[I_CHECK] == 0:
+        return True
+    ok = _finite(q) and _finite(v) and _finite(xp) and _finite(xd_dot) and _finite(xd_ddot)
+    if ok and I[I_HAS_F] != 0:
+        ok = _finite(f)
+    if ok and I[I_ROT] != 0:
+        ok = _finite2(xR)
+    return ok
+
+
+@njit(cache=True)
+def _task_errors(I, J6, v, p, R, xp, xR, xd_dot, J, e, ed):
+    """The task rows of J6 into J (m, nv); e (``[p - p_d, log3(R R_d^T)]`` rows) and ``edot = J v - xd_dot``."""
+    m = I[I_M]
+    nv = I[I_NV]
+    for i in range(m):
+        r = I[I_ROWS + i]
+        for k in range(nv):
+            J[i, k] = J6[r, k]
+    if I[I_ROT] != 0:
+        e6 = np.empty(6)
+        for i in range(3):
+            e6[i] = p[i] - xp[i]
+        Rerr = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                Rerr[i, j] = R[i, 0] * xR[j, 0] + R[i, 1] * xR[j, 1] + R[i, 2] * xR[j, 2]
+        log3(Rerr, e6[3:])
+        for i in range(m):
+            e[i] = e6[I[I_ROWS + i]]
+    else:
+        for i in range(m):
+            e[i] = p[I[I_ROWS + i]] - xp[i]
+    for i in range(m):
+        acc = 0.0
+        for k in range(nv):
+            acc += J[i, k] * v[k]
+        ed[i] = acc - xd_dot[i]
+
+
+@njit(cache=True)
+def _factor(I, P, M, J, X, A, W, out):
+    """sigma_min(J), ``X = D^-1 J^T``, ``A = Lambda^-1 = J X`` (+ eps I below the threshold) and its Cholesky
+    factor (in W); returns the status (0, or 3 / 4 when D / A is not positive definite)."""
+    m = I[I_M]
+    nv = I[I_NV]
+    L = W[:, :nv]
+    smin = sigma_min(J, m, nv, W[:m, nv : nv + m])
+    out[0] = smin
+    if not cholesky(M, L, nv):
+        return 3.0
+    for j in range(m):  # X = D^-1 J^T, column by column
+        col = X[:, j]
+        for k in range(nv):
+            col[k] = J[j, k]
+        cho_solve(L, nv, col, col)
+    tr = 0.0
+    for i in range(m):  # Lambda^-1 = J D^-1 J^T (eq. 5)
+        for j in range(m):
+            acc = 0.0
+            for k in range(nv):
+                acc += J[i, k] * X[k, j]
+            A[i, j] = acc
+        tr += A[i, i]
+    eps = 0.0
+    thr = P[0]
+    if smin < thr:  # the inverse damped below the threshold (CoreTerms' rule)
+        eps = max(P[1] ** 2 * (1.0 - (smin / thr) ** 2) * tr / m, 1e-12 * tr)
+        for i in range(m):
+            A[i, i] += eps
+    out[1] = eps
+    if not cholesky(A, W[:m, nv + m : nv + 2 * m], m):
+        return 4.0
+    return 0.0
+
+
+@njit(cache=True)
+def _force_compensation(I, CF, f, Fx):
+    """``Fx += Ff``, ``Ff = a + b f`` entry by entry (eq. 18)."""
+    for i in range(I[I_M]):
+        ff = CF[0, i]
+        if CF[1, i] != 0.0:
+            ff += CF[1, i] * f[i]
+        Fx[i] += ff
+
+
+@njit(cache=True)
+def _torque(I, NS, M, nle, q, v, J, X, W, Fx, tau):
+    """``tau = J^T Fx``, plus ``(I - J^T Jbar^T) tau_0`` with the null-space posture (redundant arms)."""
+    m = I[I_M]
+    nv = I[I_NV]
+    if I[I_NULL] != 0:  # J^T Fx + (I - J^T Jbar^T) tau_0 = J^T (Fx - Jbar^T tau_0) + tau_0
+        dq = np.empty(nv)
+        for k in range(nv):
+            dq[k] = NS[0, k] * ((NS[2, k] - q[k]) if I[I_EUCLID] != 0 else NS[2, k]) - NS[1, k] * v[k]
+        for k in range(nv):
+            acc = 0.0
+            for j in range(nv):
+                acc += M[k, j] * dq[j]
+            tau[k] = acc + nle[k]  # tau_0 = D (kp dq - kd v) + C v + G
+        y = np.empty(m)
+        for i in range(m):
+            acc = 0.0
+            for k in range(nv):
+                acc += X[k, i] * tau[k]
+            y[i] = acc
+        cho_solve(W[:m, nv + m : nv + 2 * m], m, y, y)  # Jbar^T tau_0 = Dx J D^-1 tau_0
+        for k in range(nv):
+            acc = 0.0
+            for i in range(m):
+                acc += J[i, k] * (Fx[i] - y[i])
+            tau[k] += acc
+    else:
+        for k in range(nv):
+            acc = 0.0
+            for i in range(m):
+                acc += J[i, k] * Fx[i]
+            tau[k] = acc
+
+
 _V = "float64[:]"
 _Mx = "float64[:, :]"
-_SIGNATURE = (
-    f"float64[::1]({_Mx}, {_V}, {_V}, {_V}, {_V}, {_Mx}, {_V}, {_V}, {_V}, "  # per call
-    f"{_Mx}, {_V}, {_V}, {_Mx}, int64[:], {_V}, {_Mx}, {_Mx}, {_V}, {_Mx}, {_Mx}, "  # fixed
-    f"{_Mx}, {_V}, {_Mx}, {_Mx}, {_Mx}, {_V}, {_Mx})"
+# M, nle, p, R, I, P, CS, CR, z, CF, NS, J, jdv, X, A, W, out, rec
+_FIXED = (
+    f"{_Mx}, {_V}, {_V}, {_Mx}, int64[:], {_V}, {_Mx}, {_Mx}, {_V}, {_Mx}, {_Mx}, {_Mx}, {_V}, {_Mx}, {_Mx}, {_Mx}, "
+    f"{_V}, {_Mx}"
 )
+_PER_CALL = f"{_V}, {_V}, {_V}, {_Mx}, {_V}, {_V}, {_V}"  # q, v, xp, xR, xd_dot, xd_ddot, f
+_SIGNATURE = f"float64[::1]({_Mx}, {_V}, {_PER_CALL}, {_FIXED})"
+_SIGNATURE_LSMC = f"float64[::1]({_Mx}, {_Mx}, {_PER_CALL}, {_Mx}, {_FIXED}, {_Mx})"
 
 
 @njit(_SIGNATURE, cache=True)
 def control_step(
     J6, a6, q, v, xp, xR, xd_dot, xd_ddot, f, M, nle, p, R, I, P, CS, CR, z, CF, NS, J, jdv, X, A, W, out, rec
 ):
-    """One control step after Pinocchio's calls; returns tau (nv,) [N m] (see the module doc for the math).
+    """One NRFTC-form control step after Pinocchio's calls; returns tau (nv,) [N m] (the module doc has the math).
 
     The arguments that change every call come first, then the fixed ones (live views and buffers the
     caller binds once: :class:`~nrftc.kernels.binding.CompiledStep`).
@@ -272,76 +400,21 @@ def control_step(
     """
     m = I[I_M]
     nv = I[I_NV]
-    rot = I[I_ROT] != 0
     tau = np.empty(nv)
     out[2] = 0.0
-    if I[I_CHECK] != 0:
-        ok = _finite(q) and _finite(v) and _finite(xp) and _finite(xd_dot) and _finite(xd_ddot)
-        if ok and I[I_HAS_F] != 0:
-            ok = _finite(f)
-        if ok and rot:
-            ok = _finite2(xR)
-        if not ok:
-            out[2] = 1.0
-            return tau
+    if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
+        out[2] = 1.0
+        return tau
     e = rec[0]
     ed = rec[1]
     s = rec[2]
     Fx = rec[3]
+    _task_errors(I, J6, v, p, R, xp, xR, xd_dot, J, e, ed)
     for i in range(m):
-        r = I[I_ROWS + i]
-        jdv[i] = a6[r]
-        for k in range(nv):
-            J[i, k] = J6[r, k]
-    if rot:  # [p - p_d, log3(R R_d^T)], the task's rows
-        e6 = np.empty(6)
-        for i in range(3):
-            e6[i] = p[i] - xp[i]
-        Rerr = np.empty((3, 3))
-        for i in range(3):
-            for j in range(3):
-                Rerr[i, j] = R[i, 0] * xR[j, 0] + R[i, 1] * xR[j, 1] + R[i, 2] * xR[j, 2]
-        log3(Rerr, e6[3:])
-        for i in range(m):
-            e[i] = e6[I[I_ROWS + i]]
-    else:
-        for i in range(m):
-            e[i] = p[I[I_ROWS + i]] - xp[i]
-    for i in range(m):
-        acc = 0.0
-        for k in range(nv):
-            acc += J[i, k] * v[k]
-        ed[i] = acc - xd_dot[i]
-    L = W[:, :nv]
-    G = W[:m, nv : nv + m]
-    Lc = W[:m, nv + m : nv + 2 * m]
-    smin = sigma_min(J, m, nv, G)
-    out[0] = smin
-    if not cholesky(M, L, nv):
-        out[2] = 3.0
-        return tau
-    for j in range(m):  # X = D^-1 J^T, column by column
-        col = X[:, j]
-        for k in range(nv):
-            col[k] = J[j, k]
-        cho_solve(L, nv, col, col)
-    tr = 0.0
-    for i in range(m):  # Lambda^-1 = J D^-1 J^T
-        for j in range(m):
-            acc = 0.0
-            for k in range(nv):
-                acc += J[i, k] * X[k, j]
-            A[i, j] = acc
-        tr += A[i, i]
-    eps = 0.0
-    thr = P[0]
-    if smin < thr:  # eq. (5)'s inverse, damped below the threshold (CoreTerms' rule)
-        eps = max(P[1] ** 2 * (1.0 - (smin / thr) ** 2) * tr / m, 1e-12 * tr)
-        for i in range(m):
-            A[i, i] += eps
-    out[1] = eps
-    if not cholesky(A, Lc, m):
-        out[2] = 4.0
+        jdv[i] = a6[I[I_ROWS + i]]
+    status = _factor(I, P, M, J, X, A, W, out)
+    if status != 0.0:
+        out[2] = status
         return tau
     a_eq = np.empty(m)
     g = np.empty(m)
@@ -362,37 +435,108 @@ def control_step(
         for k in range(nv):
             acc += X[k, i] * nle[k]
         Fx[i] = (acc - jdv[i]) + _law(xd_ddot[i], a_eq[i], u)
-    cho_solve(Lc, m, Fx, Fx)  # Fx = Dx a + hx
-    for i in range(m):  # + Ff (eq. 18)
-        ff = CF[0, i]
-        if CF[1, i] != 0.0:
-            ff += CF[1, i] * f[i]
-        Fx[i] += ff
-    if I[I_NULL] != 0:  # J^T Fx + (I - J^T Jbar^T) tau_0 = J^T (Fx - Jbar^T tau_0) + tau_0
-        dq = np.empty(nv)
+    cho_solve(W[:m, nv + m : nv + 2 * m], m, Fx, Fx)  # Fx = Dx a + hx
+    _force_compensation(I, CF, f, Fx)
+    _torque(I, NS, M, nle, q, v, J, X, W, Fx, tau)
+    return tau
+
+
+@njit(_SIGNATURE_LSMC, cache=True)
+def lsmc_step(
+    J6, dJ6, q, v, xp, xR, xd_dot, xd_ddot, f, C, M, nle, p, R, I, P, CS, CR, z, CF, NS, J, jdv, X, A, W, out, rec,
+    DC,
+):  # fmt: skip
+    """One LSMC step (eq. 32) after Pinocchio's calls; returns tau (nv,) [N m].
+
+    Like :func:`control_step`, with ``dJ6`` the frame Jacobian's time variation (6, nv) (``Jdot v = dJ v``)
+    and ``C`` the Coriolis matrix (nv, nv); it forms ``Dx = Lambda``, ``Jbar = D^-1 J^T Dx``,
+    ``Cx = Jbar^T C Jbar - Dx Jdot Jbar`` and ``hx = Dx (J D^-1 (C v + G) - Jdot v)`` (eq. 5, the general
+    form) into ``DC = [Dx, Cx]`` (2, m, m) flattened to (2 m, m), and the law per axis with LSMC's own
+    functions: ``s`` (eq. 9, ``linear_axis``), ``Fr`` (super-twisting, ``super_twisting_axis`` with
+    k1'', k2''), ``(a, r)`` (``lsmc_axis``), ``Fx = Dx a + hx - Cx s + r``. CS holds ``(sigma1, Kp)`` per
+    axis, CR the super-twisting constants of k1'', k2''.
+    """
+    m = I[I_M]
+    nv = I[I_NV]
+    tau = np.empty(nv)
+    out[2] = 0.0
+    if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
+        out[2] = 1.0
+        return tau
+    e = rec[0]
+    ed = rec[1]
+    s = rec[2]
+    Fx = rec[3]
+    _task_errors(I, J6, v, p, R, xp, xR, xd_dot, J, e, ed)
+    for i in range(m):  # Jdot v from the Jacobian's time variation (what the Coriolis form uses)
+        r = I[I_ROWS + i]
+        acc = 0.0
         for k in range(nv):
-            dq[k] = NS[0, k] * ((NS[2, k] - q[k]) if I[I_EUCLID] != 0 else NS[2, k]) - NS[1, k] * v[k]
-        for k in range(nv):
-            acc = 0.0
-            for j in range(nv):
-                acc += M[k, j] * dq[j]
-            tau[k] = acc + nle[k]  # tau_0 = D (kp dq - kd v) + C v + G
-        y = np.empty(m)
+            acc += dJ6[r, k] * v[k]
+        jdv[i] = acc
+    status = _factor(I, P, M, J, X, A, W, out)
+    if status != 0.0:
+        out[2] = status
+        return tau
+    Lc = W[:m, nv + m : nv + 2 * m]
+    Dx = DC[:m]
+    Cx = DC[m:]
+    col = np.empty(m)
+    for j in range(m):  # Dx = Lambda: A^-1, column by column
         for i in range(m):
+            col[i] = 1.0 if i == j else 0.0
+        cho_solve(Lc, m, col, col)
+        for i in range(m):
+            Dx[i, j] = col[i]
+    Jbar = np.empty((nv, m))
+    for k in range(nv):  # Jbar = D^-1 J^T Dx
+        for j in range(m):
+            acc = 0.0
+            for i in range(m):
+                acc += X[k, i] * Dx[i, j]
+            Jbar[k, j] = acc
+    CJ = np.empty((nv, m))
+    for k in range(nv):
+        for j in range(m):
+            acc = 0.0
+            for i in range(nv):
+                acc += C[k, i] * Jbar[i, j]
+            CJ[k, j] = acc
+    dJJ = np.empty((m, m))
+    for i in range(m):
+        r = I[I_ROWS + i]
+        for j in range(m):
             acc = 0.0
             for k in range(nv):
-                acc += X[k, i] * tau[k]
-            y[i] = acc
-        cho_solve(Lc, m, y, y)  # Jbar^T tau_0 = Dx J D^-1 tau_0
-        for k in range(nv):
+                acc += dJ6[r, k] * Jbar[k, j]
+            dJJ[i, j] = acc
+    for i in range(m):  # Cx = Jbar^T C Jbar - Dx Jdot Jbar
+        for j in range(m):
             acc = 0.0
-            for i in range(m):
-                acc += J[i, k] * (Fx[i] - y[i])
-            tau[k] += acc
-    else:
+            for k in range(nv):
+                acc += Jbar[k, i] * CJ[k, j]
+            acc2 = 0.0
+            for k in range(m):
+                acc2 += Dx[i, k] * dJJ[k, j]
+            Cx[i, j] = acc - acc2
+    h = np.empty(m)
+    for i in range(m):  # h_acc = J D^-1 (C v + G) - Jdot v
+        acc = 0.0
         for k in range(nv):
-            acc = 0.0
-            for i in range(m):
-                acc += J[i, k] * Fx[i]
-            tau[k] = acc
+            acc += X[k, i] * nle[k]
+        h[i] = acc - jdv[i]
+    a = np.empty(m)
+    r_ = np.empty(m)
+    for i in range(m):  # eq. (9), the super-twisting force Fr, and eq. (32)'s per-axis parts
+        si = _linear(e[i], ed[i], CS[i])[0]
+        fr, z[i] = _st(si, 1.0, z[i], CR[i])
+        a[i], r_[i] = _lsmc(xd_ddot[i], ed[i], si, fr, CS[i])
+        s[i] = si
+    for i in range(m):  # Fx = Dx a + hx - Cx s + r, hx = Dx h_acc
+        acc = 0.0
+        for k in range(m):
+            acc += Dx[i, k] * (a[k] + h[k]) - Cx[i, k] * s[k]
+        Fx[i] = acc + r_[i]
+    _force_compensation(I, CF, f, Fx)
+    _torque(I, NS, M, nle, q, v, J, X, W, Fx, tau)
     return tau

@@ -8,8 +8,19 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..params import Param, Vector
-from ..robust_terms.super_twisting import SuperTwistingTerm
+from ..robust_terms.super_twisting import SuperTwistingTerm, super_twisting_axis
+from ..surfaces.linear import linear_axis
 from .base import ControlLaw
+
+
+def lsmc_axis(xd_ddot: float, edot: float, s: float, fr: float, c: Any) -> tuple[float, float]:
+    """One axis of eq. (32)'s per-axis parts: ``(a, r)`` with ``Fx = Dx a + hx - Cx s + r``, for ``c = (sigma1, Kp)``.
+
+    ``a = xd_ddot - sigma1 edot`` and ``r = Fr - Kp s`` (Fr the super-twisting force). Plain floats in the
+    subset numba compiles (the control kernel runs this same function, with ``linear_axis`` for s and
+    ``super_twisting_axis`` for Fr).
+    """
+    return xd_ddot - c[0] * edot, fr - c[1] * s
 
 
 class LSMCLaw(ControlLaw):
@@ -41,6 +52,9 @@ class LSMCLaw(ControlLaw):
         self.sigma1 = P["sigma1"]
         self.Kp = P["Kp"]
         self.fr = SuperTwistingTerm(self.m, self.dt, path, k1=P["k1pp"], k2=P["k2pp"])
+        self._rows = [(float(s1), float(kp)) for s1, kp in zip(P["sigma1"], P["Kp"])]
+
+    AXIS = staticmethod(lsmc_axis)
 
     def force(
         self,
@@ -54,10 +68,22 @@ class LSMCLaw(ControlLaw):
     ) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(Fx, s)`` (m,) each; ``Cx`` is required."""
         assert Cx is not None, "lsmc needs Cx (needs_cx is true)"
-        s = edot + self.sigma1 * e  # eq. (9)
-        Fr = self.fr.compute(s, None)
-        # eq. (32): Dx (xd_ddot - sigma1 edot) + Cx (xd_dot - sigma1 e) + Gx + Fr - Kp s
-        Fx = Dx @ (xd_ddot - self.sigma1 * edot) + hx - Cx @ s + Fr - self.Kp * s
+        fr = self.fr
+        z = fr.state.tolist()
+        s_l, a_l, r_l = [], [], []
+        el, dl, xl = (np.asarray(x, dtype=float).tolist() for x in (e, edot, xd_ddot))
+        per_axis = zip(el, dl, xl, self._rows, fr._rows)
+        for i, (ei, di, xdd, c, cr) in enumerate(per_axis):
+            si = linear_axis(ei, di, c)[0]  # eq. (9): s = edot + sigma1 e
+            fri, z[i] = super_twisting_axis(si, 1.0, z[i], cr)  # Fr, with k1'', k2''
+            ai, ri = self.AXIS(xdd, di, si, fri, c)
+            s_l.append(si)
+            a_l.append(ai)
+            r_l.append(ri)
+        fr.state[:] = z
+        s = np.array(s_l)
+        # eq. (32): Dx (xd_ddot - sigma1 edot) + Cx (xd_dot - sigma1 e) + Gx + Fr - Kp s = Dx a + hx - Cx s + r
+        Fx = Dx @ np.array(a_l) + hx - Cx @ s + np.array(r_l)
         return Fx, s
 
     def reset(self) -> None:
