@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """Time the argument check of ``Controller.compute`` (``check_inputs``) on the arms of ``bench_control.py``.
 
-For each arm: ``compute`` with the check and without (``ctrl.check_inputs`` toggled, rounds interleaved)
-and the check alone (``ctrl._checked``), median per call over the rounds, on the states and reference
-``tools/bench_control.py`` uses.
+For each arm: ``compute`` with the check and without (``ctrl.check_inputs`` toggled, rounds interleaved),
+median per call over the rounds, on the states and reference ``tools/bench_control.py`` uses; the check's
+cost is the difference. On the compiled path the finiteness check runs inside the kernel (the argument
+types and shapes are always checked: the kernel reads only that layout); on the plain-Python path
+(``NRFTC_JIT=0``) it is ``ctrl._checked``, also timed alone there.
 
 Usage::
 
@@ -30,7 +32,7 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--arms", nargs="+", default=["two_link", "ur5", "panda"])
     args = ap.parse_args()
-    print(f"{'arm':<10} {'checked [us]':>13} {'unchecked [us]':>15} {'check alone [us]':>17} {'share':>6}")
+    print(f"{'arm':<10} {'path':<8} {'checked [us]':>13} {'unchecked [us]':>15} {'check [us]':>11} {'share':>6}")
     for name in args.arms:
         _, ctrl, q0 = make_arm(name)
         qs, vs, xd, z = states(ctrl.robot, q0, args.steps)
@@ -45,12 +47,15 @@ def main() -> int:
                 for k in range(args.steps):
                     ctrl.compute(0.0, qs[k], vs[k], xd, z, z)
                 acc.append((time.perf_counter() - t0) / args.steps * 1e6)
-            t0 = time.perf_counter()
-            for k in range(args.steps):
-                ctrl._checked(qs[k], vs[k], xd, z, z, None)
-            alone.append((time.perf_counter() - t0) / args.steps * 1e6)
-        a, b, c = statistics.median(on), statistics.median(off), statistics.median(alone)
-        print(f"{name:<10} {a:>13.2f} {b:>15.2f} {c:>17.2f} {c / b:>6.1%}")
+            if ctrl.compiled is None:
+                t0 = time.perf_counter()
+                for k in range(args.steps):
+                    ctrl._checked(qs[k], vs[k], xd, z, z, None)
+                alone.append((time.perf_counter() - t0) / args.steps * 1e6)
+        a, b = statistics.median(on), statistics.median(off)
+        c = statistics.median(alone) if alone else a - b
+        path = "python" if ctrl.compiled is None else "compiled"
+        print(f"{name:<10} {path:<8} {a:>13.2f} {b:>15.2f} {c:>11.2f} {c / b:>6.1%}")
     print(f"(median of {args.rounds} rounds x {args.steps} steps)")
     return 0
 
