@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from .controller import Controller
     from .plant import PlantParts
     from .robot import Robot
-    from .simulation import Plant, SimSettings, SimulationLog
+    from .simulation import Plant, ReferenceTable, SimSettings, SimulationLog
 
 
 @dataclass
@@ -93,6 +93,30 @@ class Experiment:
         acc = np.concatenate([pdd, wd])[task.rows]
         return pin.SE3(R, p), vel, acc
 
+    def reference_samples(self, ts: np.ndarray) -> ReferenceTable:
+        """:meth:`reference` (and the desired world position) at every time of ``ts`` (N,) [s], at once.
+
+        Row k is bit for bit what :meth:`reference` and :meth:`desired_position` give at ``ts[k]``;
+        the trajectory's (and orientation's) ``sample_many`` does the work.
+        """
+        from .simulation import ReferenceTable
+
+        task = self.robot.task
+        p, pd, pdd = self.trajectory.sample_many(ts)
+        if not task.rotational:
+            rows = task.index
+            return ReferenceTable(p[:, rows], pd[:, rows], pdd[:, rows], p)
+        R, w, wd = self.orientation.sample_many(ts)
+        if R.strides[0] == 0 and len(R):  # one rotation for every sample (a constant orientation)
+            logs = np.broadcast_to(pin.log3(np.array(R[0])), (len(R), 3))
+        else:
+            logs = np.array([pin.log3(np.array(r)) for r in R]).reshape(len(R), 3)
+        rows6 = task.rows
+        xd = np.concatenate([p, logs], axis=1)[:, rows6]
+        vel = np.concatenate([pd, w], axis=1)[:, rows6]
+        acc = np.concatenate([pdd, wd], axis=1)[:, rows6]
+        return ReferenceTable(xd, vel, acc, p, R)
+
     def desired_position(self, t: float) -> np.ndarray:
         """Desired end-effector world position (3,) [m] at t (reuses the last :meth:`reference` sample)."""
         last = self._last
@@ -113,6 +137,7 @@ class Experiment:
             self.sim,
             progress=progress,
             desired_position=None if self.robot.task.rotational else self.desired_position,
+            reference_samples=self.reference_samples,
         )
 
     def make_plant(self) -> Plant:

@@ -19,15 +19,16 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, fields
-from typing import TYPE_CHECKING, Any, ClassVar
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import InputError, SimulationError, SingularityError
 from .integrators import INTEGRATORS, STEPPERS, manifold_integrate, stepper
+from .log import LOG_LAYOUT, LogColumn, SimulationLog, log_buffers
 
 if TYPE_CHECKING:
     from .controller import Controller
@@ -40,6 +41,7 @@ __all__ = [
     "LOG_LAYOUT",
     "LogColumn",
     "Plant",
+    "ReferenceTable",
     "SimSettings",
     "SimulationLog",
     "energy_drift",
@@ -208,132 +210,55 @@ class Plant:
         )
 
 
-@dataclass(frozen=True)
-class LogColumn:
-    """One array of the log: its name, per-sample shape, dtype, unit and meaning.
+class ReferenceTable(NamedTuple):
+    """The reference at every control time of a run, sampled before the loop (N rows).
 
     Attributes:
-        name: the attribute of :class:`SimulationLog` and the key in its ``.npz`` file.
-        shape: the shape of one sample, in dimension names (``"m"`` task, ``"nq"``, ``"nv"``)
-            or integers; ``()`` for a scalar per sample. The array is (N, *shape).
-        dtype: ``float`` or ``bool``.
-        unit: the unit, in the brackets' convention of the docs ("" for none).
-        doc: what it holds.
-        fallback: for a column added later, the column an older ``.npz`` without it is read as ("": none).
+        xd: desired task coordinates (N, m) [m, rad] as the log holds them (rotational axes as ``log3(R_d)``).
+        xd_dot: desired task velocity (N, m); xd_ddot: desired task acceleration (N, m).
+        p: desired end-effector world position (N, 3) [m], or None: not known (the log then takes
+            the end-effector's position with the task rows replaced by xd).
+        R: desired rotations (N, 3, 3) for rotational tasks (the controller gets ``pin.SE3(R[k], p[k])``), else None.
     """
 
-    name: str
-    shape: tuple[int | str, ...]
-    dtype: type
-    unit: str
-    doc: str
-    fallback: str = ""
-
-    def array_shape(self, n: int, dims: Mapping[str, int]) -> tuple[int, ...]:
-        """Shape (n, *shape) of the array for n samples, with ``dims`` giving m, nq and nv."""
-        return (n, *(d if isinstance(d, int) else dims[d] for d in self.shape))
+    xd: np.ndarray
+    xd_dot: np.ndarray
+    xd_ddot: np.ndarray
+    p: np.ndarray | None = None
+    R: np.ndarray | None = None
 
 
-def _column(
-    shape: tuple[int | str, ...], unit: str, doc: str, dtype: type = float, fallback: str = ""
-) -> dict[str, Any]:
-    """Field metadata declaring a log column (its name is the field's)."""
-    return {"log": (shape, dtype, unit, doc, fallback)}
+def _sample_reference(
+    reference: Callable[[float], tuple[Any, np.ndarray, np.ndarray]],
+    ts: np.ndarray,
+    task: Any,
+    desired_position: Callable[[float], np.ndarray] | None,
+) -> tuple[ReferenceTable, list[Any] | None]:
+    """The reference at every time of ``ts``, one ``reference(t)`` call per time (copies of its outputs).
 
-
-@dataclass
-class SimulationLog:
-    """One controller's run, sampled at every control step (N samples).
-
-    The array fields are declared once, below, each with its :class:`LogColumn` (shape,
-    dtype, unit, doc); :data:`LOG_LAYOUT`, :attr:`ARRAYS`, the buffers :func:`simulate`
-    fills and the ``.npz`` keys of :meth:`save`/:meth:`load` all derive from them.
-    Rotational task axes of ``x``/``xd`` are logged as the rotation vector ``log3(R)``.
-    With a sensing model (``plant.sensing``, a sensing delay) ``q``, ``v``, ``x``, ``e``, ``edot``
-    and ``p_ee`` are the true values and ``q_meas``, ``v_meas``, ``f_meas`` what the controller saw
-    (``s``, ``Fx``, ``sigma_min`` are the controller's); ``tau`` equals ``tau_applied``.
-
-    Attributes:
-        controller: the controller's name.
-        status: ``"ok"``, ``"singular"`` or ``"diverged"``; message: why it stopped (or "").
-        wall_time: wall-clock duration of the run [s].
-        meta: free-form extra information (not saved).
+    Returns:
+        The table, and for a rotational task the list of the poses ``xd`` (copies), else None.
     """
-
-    controller: str
-    t: np.ndarray = field(metadata=_column((), "s", "time"))
-    q: np.ndarray = field(metadata=_column(("nq",), "rad, m", "configuration"))
-    v: np.ndarray = field(metadata=_column(("nv",), "rad/s, m/s", "joint velocity"))
-    tau: np.ndarray = field(metadata=_column(("nv",), "N m, N", "applied torque (the clamped command, ideal plant)"))
-    x: np.ndarray = field(metadata=_column(("m",), "m, rad", "actual task coordinates"))
-    xd: np.ndarray = field(metadata=_column(("m",), "m, rad", "desired task coordinates"))
-    xd_dot: np.ndarray = field(metadata=_column(("m",), "m/s, rad/s", "desired task velocity; xdot = edot + xd_dot"))
-    e: np.ndarray = field(metadata=_column(("m",), "m, rad", "task error"))
-    edot: np.ndarray = field(metadata=_column(("m",), "m/s, rad/s", "task error rate"))
-    s: np.ndarray = field(metadata=_column(("m",), "m/s, rad/s", "sliding variable"))
-    Fx: np.ndarray = field(metadata=_column(("m",), "N, N m", "task force incl. the compensation Ff"))
-    f: np.ndarray = field(metadata=_column(("m",), "N, N m", "human force in task coordinates"))
-    f_world: np.ndarray = field(metadata=_column((3,), "N", "the human's force on the robot, world frame"))
-    p_ee: np.ndarray = field(metadata=_column((3,), "m", "actual end-effector world position"))
-    p_des: np.ndarray = field(metadata=_column((3,), "m", "desired end-effector world position"))
-    sigma_min: np.ndarray = field(metadata=_column((), "", "smallest singular value of J"))
-    regularized: np.ndarray = field(metadata=_column((), "", "steps whose task inverse was damped", bool))
-    saturated: np.ndarray = field(metadata=_column((), "", "steps whose torque was clamped", bool))
-    q_meas: np.ndarray = field(metadata=_column(("nq",), "rad, m", "configuration the controller saw", fallback="q"))
-    v_meas: np.ndarray = field(metadata=_column(("nv",), "rad/s, m/s", "velocity the controller saw", fallback="v"))
-    f_meas: np.ndarray = field(metadata=_column(("m",), "N, N m", "human force the controller saw", fallback="f"))
-    tau_cmd: np.ndarray = field(metadata=_column(("nv",), "N m, N", "the law's torque (before clamp)", fallback="tau"))
-    tau_applied: np.ndarray = field(
-        metadata=_column(("nv",), "N m, N", "torque the plant got (delay, clamp, lag, rate limit)", fallback="tau")
-    )
-    status: str = "ok"
-    message: str = ""
-    wall_time: float = 0.0
-    meta: dict[str, Any] = field(default_factory=dict)
-
-    #: the array names, in :data:`LOG_LAYOUT` order (the ``.npz`` keys besides status, message, controller)
-    ARRAYS: ClassVar[tuple[str, ...]] = ()
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The arrays by name (what ``<controller>.npz`` holds)."""
-        return {k: getattr(self, k) for k in self.ARRAYS}
-
-    def save(self, path: Any) -> None:
-        """Write the arrays and status to an ``.npz`` file (atomically: temp file, then rename)."""
-        from ._io import atomic_path
-
-        payload: dict[str, Any] = {
-            **self.arrays(),
-            "status": np.array(self.status),
-            "message": np.array(self.message),
-            "controller": np.array(self.controller),
-        }
-        with atomic_path(path, suffix=".npz") as tmp:
-            np.savez_compressed(tmp, **payload)
-
-    @classmethod
-    def load(cls, path: Any) -> SimulationLog:
-        """Read a log written by :meth:`save`."""
-        with np.load(path) as z:
-            kw = {c.name: z[c.name if c.name in z.files or not c.fallback else c.fallback] for c in LOG_LAYOUT}
-            return cls(controller=str(z["controller"]), status=str(z["status"]), message=str(z["message"]), **kw)
-
-
-#: the log's arrays, in order, as declared by :class:`SimulationLog`'s fields
-LOG_LAYOUT: tuple[LogColumn, ...] = tuple(
-    LogColumn(f.name, *f.metadata["log"]) for f in fields(SimulationLog) if "log" in f.metadata
-)
-SimulationLog.ARRAYS = tuple(c.name for c in LOG_LAYOUT)
-
-
-def log_buffers(n: int, m: int, nq: int, nv: int) -> dict[str, np.ndarray]:
-    """Zeroed arrays for n samples of every :data:`LOG_LAYOUT` column, by name.
-
-    Args:
-        n: number of samples; m: task dimension; nq, nv: the plant's configuration and velocity sizes.
-    """
-    dims = {"m": m, "nq": nq, "nv": nv}
-    return {c.name: np.zeros(c.array_shape(n, dims), dtype=c.dtype) for c in LOG_LAYOUT}
+    xds, vel, acc, poses = [], [], [], []
+    for t in ts.tolist():
+        xd, xd_dot, xd_ddot = reference(t)
+        vel.append(np.array(xd_dot, dtype=float))
+        acc.append(np.array(xd_ddot, dtype=float))
+        if task.rotational:
+            pose = pin.SE3(np.array(xd.rotation), np.array(xd.translation))  # a copy: a plug-in may reuse its pose
+            poses.append(pose)
+            xds.append(np.concatenate([pose.translation, pin.log3(pose.rotation)])[task.index])
+        else:
+            xds.append(np.array(xd, dtype=float))
+    m, n = task.m, len(ts)
+    xd_a, vel_a, acc_a = (np.array(c, dtype=float).reshape(n, m) for c in (xds, vel, acc))
+    if task.rotational:
+        p = np.array([pose.translation for pose in poses], dtype=float).reshape(n, 3)
+        return ReferenceTable(xd_a, vel_a, acc_a, p), poses
+    p_des = None
+    if desired_position is not None:
+        p_des = np.array([np.array(desired_position(t), dtype=float) for t in ts.tolist()]).reshape(n, 3)
+    return ReferenceTable(xd_a, vel_a, acc_a, p_des), None
 
 
 def simulate(
@@ -347,8 +272,13 @@ def simulate(
     progress: bool = False,
     desired_position: Callable[[float], np.ndarray] | None = None,
     strict: bool = False,
+    reference_samples: Callable[[np.ndarray], ReferenceTable] | None = None,
 ) -> SimulationLog:
     """Run one controller on the plant from (q0, v0) for ``settings.T``.
+
+    The reference is sampled at every control time before the loop (``reference`` and
+    ``desired_position`` must be functions of t alone); the log's rows are written into
+    preallocated :func:`log_buffers`.
 
     Args:
         controller: a :class:`~nrftc.controller.Controller` (reset before the run).
@@ -361,6 +291,9 @@ def simulate(
         desired_position: ``t -> p_d (3,)`` world position, for the log (default: from xd).
         strict: raise :class:`~nrftc.exceptions.SimulationError` when the run stops early,
             instead of returning a log whose ``status`` is not ``"ok"``.
+        reference_samples: ``ts (N,) -> ReferenceTable``, the reference (and p_d) at all times at
+            once, equal to ``reference``/``desired_position`` row by row (e.g.
+            :meth:`~nrftc.scenario.Experiment.reference_samples`); None: ``reference`` per time.
 
     Returns:
         The :class:`SimulationLog`; ``status`` is not ``"ok"`` if the run stopped early
@@ -390,45 +323,60 @@ def simulate(
     _check_settings(settings)
     n = settings.n_control + 1
     sub = settings.substeps
-    dt = settings.dt
+    dt, cdt = settings.dt, settings.control_dt
     integ = settings.integrator
     stepper(integ)  # an unknown name fails here, before the run, not at the first plant step
     lim = settings.torque_limits
-    # one list per log column, one entry per sample (appending costs a fraction of writing a row of
-    # an array), stacked once at the end: every entry is a fresh array that nothing mutates later
-    # (a copy where it would be a view or a plug-in's own array). Arrays, not lists of floats: the
-    # garbage collector does not track them, so ten thousand samples do not slow its passes down
-    cols: dict[str, list[Any]] = {c.name: [] for c in LOG_LAYOUT}
-    b_t, b_q, b_v, b_tau = (cols[k].append for k in ("t", "q", "v", "tau"))
-    b_x, b_xd, b_xddot, b_e, b_edot = (cols[k].append for k in ("x", "xd", "xd_dot", "e", "edot"))
-    b_s, b_Fx, b_f, b_fw = (cols[k].append for k in ("s", "Fx", "f", "f_world"))
-    b_pee, b_pdes, b_smin = (cols[k].append for k in ("p_ee", "p_des", "sigma_min"))
-    b_reg, b_sat = cols["regularized"].append, cols["saturated"].append
-    zero3 = np.zeros(3)
-    b_tcmd = cols["tau_cmd"].append
+    # preallocated log rows (a row assignment copies: the controller's arrays may be buffers it reuses);
+    # q and v are written by the plant step straight into the next row, and the rows already written are
+    # what the controller is given (a sensor may keep them: they never change)
+    buf = log_buffers(n, m, nq, nv)
+    ts = np.arange(n) * cdt  # equal to k * control_dt, bit for bit
+    buf["t"][:] = ts
+    poses = None
+    if reference_samples is not None:
+        table = reference_samples(ts)
+    else:
+        table, poses = _sample_reference(reference, ts, task, desired_position)
+    XD, XDD, XDDD, R_d = table.xd, table.xd_dot, table.xd_ddot, table.R
+    P_d = table.p
+    Bq, Bv, Btau, Bpee = buf["q"], buf["v"], buf["tau"], buf["p_ee"]
+    Be, Bedot, Bs, BFx, Bf = buf["e"], buf["edot"], buf["s"], buf["Fx"], buf["f"]
+    Bsat, Btcmd = buf["saturated"], buf["tau_cmd"]
+    Brot = np.zeros((n, 3)) if task.rotational else None  # log3 of the actual rotation, for x
+    smin: list[float] = []
+    reg: list[bool] = []
+    f_on: list[bool] = []
+    b_smin, b_reg, b_fon = smin.append, reg.append, f_on.append
     rows = task.index
-    rotational = task.rotational
-    step = plant.step
     v_max = settings.v_max
     v_max2 = v_max * v_max
     no_force = np.zeros(m)
     last = n - 1
     controller.reset()
-    trans_rows = [i for i, a in enumerate(task.axes) if not a.startswith("r")]
-    trans_axes = [("x", "y", "z").index(task.axes[i]) for i in trans_rows]
-    q = np.array(q0, dtype=float)
-    v = np.array(v0, dtype=float)
+    Bq[0], Bv[0] = q0, v0
+    # the plant step: the compiled RK4 where it applies, else Plant.step (also when a caller replaced it)
+    advance = None
+    if integ == "rk4" and "step" not in vars(plant) and type(plant).step is Plant.step:
+        from .kernels import jit_enabled
+
+        if jit_enabled():
+            from .kernels.plant import make_rk4
+
+            advance = make_rk4(plant, dt)
+    step = plant.step
+    q_sub, v_sub = np.zeros(nq), np.zeros(nv)  # the state between substeps
     # the realistic plant (nrftc.plant): each block below is skipped entirely when its part is off
     sensing, actuation = plant.sensing, plant.actuation
     if sensing is not None:
         from .plant import TaskTruth
 
-        sensing.reset(q, v)
+        sensing.reset(Bq[0], Bv[0])
         truth = TaskTruth(controller.robot.model, controller.robot.ee_frame_id, task)
-        b_qm, b_vm, b_fm = cols["q_meas"].append, cols["v_meas"].append, cols["f_meas"].append
+        Bqm, Bvm, Bfm = buf["q_meas"], buf["v_meas"], buf["f_meas"]
     if actuation is not None:
-        actuation.reset(settings.control_dt, lim)
-        b_tapp = cols["tau_applied"].append
+        actuation.reset(cdt, lim)
+        Btapp = buf["tau_applied"]
     status = "ok"
     stop: SimulationError | None = None  # why the run stopped early; its message goes to the log
     bar = None
@@ -439,104 +387,110 @@ def simulate(
             bar = tqdm(total=n, desc=controller.name, unit="step", leave=False, mininterval=0.25, file=sys.stderr)
         except ImportError:  # pragma: no cover
             bar = None
+    SE3 = pin.SE3
     wall0 = _time.perf_counter()
     k = 0
     for k in range(n):
-        t = k * settings.control_dt
-        xd, xd_dot, xd_ddot = reference(t)
+        t = k * cdt
+        q, v = Bq[k], Bv[k]
+        if poses is not None:
+            xd = poses[k]
+        elif R_d is not None and P_d is not None:
+            xd = SE3(R_d[k], P_d[k])
+        else:
+            xd = XD[k]
+        xd_dot, xd_ddot = XDD[k], XDDD[k]
         f = plant.force(t, q, v)
         if sensing is None:
             qc, vc, fc = q, v, f
         else:  # the controller sees the measurement
             qc, vc, fc = sensing.measure(q, v, f)
-            b_qm(np.array(qc, dtype=float))  # copies: a sensor may reuse its arrays
-            b_vm(np.array(vc, dtype=float))
-            b_fm(no_force if fc is None else np.array(fc, dtype=float))
+            Bqm[k], Bvm[k] = qc, vc
+            if fc is not None:
+                Bfm[k] = fc
         try:
             tau = controller.compute(t, qc, vc, xd, xd_dot, xd_ddot, f_ext=fc if fc is not None else no_force)
         except SingularityError as err:
             status, stop = "singular", SimulationError(controller.name, t, str(err))
             break
         if actuation is not None:  # delay, clamp, lag, rate limit
-            b_tcmd(tau)
+            Btcmd[k] = tau
             tau = np.array(actuation.apply(tau), dtype=float)  # a copy: the actuator keeps its own state
-            b_tapp(tau)
-            b_sat(bool(actuation.saturated))
+            Btapp[k] = tau
+            Bsat[k] = bool(actuation.saturated)
         elif lim is not None:
-            b_tcmd(tau)
+            Btcmd[k] = tau
             clamped = np.clip(tau, -lim, lim)
-            b_sat(bool((clamped != tau).any()))
+            Bsat[k] = bool((clamped != tau).any())
             tau = clamped
-        else:
-            b_sat(False)
+        Btau[k] = tau
         info = controller.last
         pl = controller.placement
         e_k, edot_k = info.e, info.edot
         if sensing is not None:  # log the truth, not the controller's estimate
             pl, e_k, edot_k = truth.evaluate(q, v, xd, xd_dot)
-            e_k, edot_k = np.array(e_k, dtype=float), np.array(edot_k, dtype=float)
-        b_t(t)
-        b_q(q)
-        b_v(v)
-        b_tau(tau)
-        p_ee = pl.translation.copy()  # the placement is a live view: copy
-        b_pee(p_ee)
-        if rotational:
-            b_x(np.concatenate([p_ee, pin.log3(pl.rotation)])[rows])
-            pd = xd.translation.copy()  # a view into xd: copy
-            b_xd(np.concatenate([pd, pin.log3(xd.rotation)])[rows])
-            b_pdes(pd)
-        else:
-            b_x(p_ee[rows])
-            b_xd(np.array(xd, dtype=float))  # copies of the plug-ins' outputs: a plug-in may reuse its arrays
-            if desired_position is not None:
-                b_pdes(np.array(desired_position(t), dtype=float))
-            else:
-                p_des = p_ee.copy()
-                p_des[rows] = xd
-                b_pdes(p_des)
-        b_xddot(np.array(xd_dot, dtype=float))
-        b_e(e_k)
-        b_edot(edot_k)
-        b_s(info.s)
-        b_Fx(info.Fx)
+        Bpee[k] = pl.translation  # the placement is a live view: the row keeps a copy
+        if Brot is not None:
+            Brot[k] = pin.log3(pl.rotation)
+        Be[k] = e_k
+        Bedot[k] = edot_k
+        Bs[k] = info.s
+        BFx[k] = info.Fx
         b_smin(info.sigma_min)
         b_reg(info.regularized)
+        b_fon(f is not None)
         if f is not None:
-            b_f(np.array(f, dtype=float))
-            fw = np.zeros(3)
-            if trans_rows:
-                fw[trans_axes] = -plant.Kf * f[trans_rows]
-            b_fw(fw)
-        else:
-            b_f(no_force)
-            b_fw(zero3)
+            Bf[k] = f
         if k == last:
             break
+        tau = Btau[k]  # the row: the controller may overwrite its own array at the next call
+        q_next, v_next = Bq[k + 1], Bv[k + 1]
         for j in range(sub):
-            q, v = step(t + j * dt, q, v, tau, dt, integ)
+            q_out, v_out = (q_next, v_next) if j == sub - 1 else (q_sub, v_sub)
+            if advance is not None:
+                vv = advance(t + j * dt, q, v, tau, q_out, v_out)
+            else:
+                qn, vn = step(t + j * dt, q, v, tau, dt, integ)
+                q_out[:], v_out[:] = qn, vn
+                vv = float(vn @ vn) if math.isfinite(float(qn @ qn)) else math.nan
+            q, v = q_out, v_out
         if bar is not None:
             bar.update(1)
         # cheap test first: |v|_2 <= v_max implies max |v_i| <= v_max (and a NaN fails it)
-        if not (float(v @ v) <= v_max2) or not math.isfinite(float(q @ q)):
+        if not (vv <= v_max2):
             vmax = float(np.abs(v).max())
             finite = math.isfinite(vmax) and bool(np.all(np.isfinite(q)))
             if not finite or vmax > v_max:
                 status = "diverged"
                 what = "non-finite state" if not finite else f"|v| = {vmax:.3g} rad/s exceeds v_max = {v_max:g}"
-                stop = SimulationError(controller.name, t + settings.control_dt, what)
+                stop = SimulationError(controller.name, t + cdt, what)
                 k += 1
                 break
     if bar is not None:
         bar.close()
     wall = _time.perf_counter() - wall0
     end = n if status == "ok" else k
-    dims = {"m": m, "nq": nq, "nv": nv}
-    arrays: dict[str, Any] = {}
-    for c in LOG_LAYOUT:
-        rows_k = cols[c.name][:end]
-        shape = c.array_shape(end, dims)
-        arrays[c.name] = np.array(rows_k, dtype=c.dtype).reshape(shape) if rows_k else np.zeros(shape, c.dtype)
+    arrays: dict[str, Any] = {name: a[:end] for name, a in buf.items()}
+    arrays["sigma_min"][:] = smin[:end]
+    arrays["regularized"][:] = reg[:end]
+    # the columns that follow from the rows written in the loop and the reference table
+    fon = np.array(f_on[:end], dtype=bool)
+    trans_rows = [i for i, a in enumerate(task.axes) if not a.startswith("r")]
+    if trans_rows and fon.any():  # the human's force on the robot, -Kf f, on the translational axes
+        trans_axes = np.array([("x", "y", "z").index(task.axes[i]) for i in trans_rows])
+        arrays["f_world"][np.ix_(fon, trans_axes)] = -plant.Kf * arrays["f"][fon][:, trans_rows]
+    p_ee = arrays["p_ee"]
+    if Brot is not None:
+        arrays["x"][:] = np.concatenate([p_ee, Brot[:end]], axis=1)[:, rows]
+    else:
+        arrays["x"][:] = p_ee[:, rows]
+    arrays["xd"][:] = XD[:end]
+    arrays["xd_dot"][:] = XDD[:end]
+    if P_d is not None:
+        arrays["p_des"][:] = P_d[:end]
+    else:
+        arrays["p_des"][:] = p_ee
+        arrays["p_des"][:, rows] = XD[:end]
     # the parts that are off: what the controller saw and the plant got is the state and the command
     if sensing is None:
         arrays["q_meas"], arrays["v_meas"], arrays["f_meas"] = (

@@ -63,6 +63,18 @@ class Trajectory(Plugin, ABC):
             ``(p (3,) [m], pdot (3,) [m/s], pddot (3,) [m/s^2])`` as a :class:`TrajectorySample`.
         """
 
+    def sample_many(self, ts: np.ndarray) -> TrajectorySample:
+        """The samples at every time of ``ts`` (N,) [s] at once: ``p``, ``pdot``, ``pddot`` each (N, 3).
+
+        Row k equals ``sample(ts[k])`` bit for bit. This default calls :meth:`sample` per time; a
+        built-in trajectory overrides it with array arithmetic (the simulator samples a run's
+        reference before the loop).
+        """
+        rows = [self.sample(float(t)) for t in ts]
+        if not rows:
+            return TrajectorySample(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)))
+        return TrajectorySample(*(np.array([np.asarray(r[i], dtype=float) for r in rows]) for i in range(3)))
+
     @classmethod
     def from_spec(cls, params: Mapping[str, Any], path: str, **context: Any) -> Trajectory:
         """Construct from the spec's parameters (without ``type``) and the build context (``base_dir``)."""

@@ -64,3 +64,13 @@ class Circle(Trajectory):
         tangent = c * self._rw - s * self._ru
         om = self.omega
         return TrajectorySample(self.centre + radial, om * tangent, (-om * om) * radial)
+
+    def sample_many(self, ts: np.ndarray) -> TrajectorySample:
+        """:meth:`sample` at every time of ``ts`` (N,) [s]: (N, 3) each, the same operations per entry."""
+        th = (self.omega * np.asarray(ts, dtype=float) + self.phase).tolist()
+        c = np.array([math.cos(x) for x in th])[:, None]  # math's cos and sin, as sample() uses
+        s = np.array([math.sin(x) for x in th])[:, None]
+        radial = c * self._ru + s * self._rw
+        tangent = c * self._rw - s * self._ru
+        om = self.omega
+        return TrajectorySample(self.centre + radial, om * tangent, (-om * om) * radial)

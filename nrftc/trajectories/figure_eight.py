@@ -66,3 +66,17 @@ class FigureEight(Trajectory):
         v = (om * c1) * au + (2.0 * om * c2) * bw
         a = (-om * om * s1) * au + (-4.0 * om * om * s2) * bw
         return TrajectorySample(p, v, a)
+
+    def sample_many(self, ts: np.ndarray) -> TrajectorySample:
+        """:meth:`sample` at every time of ``ts`` (N,) [s]: (N, 3) each, the same operations per entry."""
+        om = self.omega
+        th = (om * np.asarray(ts, dtype=float) + self.phase).tolist()
+        s1 = np.array([math.sin(x) for x in th])[:, None]  # math's sin and cos, as sample() uses
+        c1 = np.array([math.cos(x) for x in th])[:, None]
+        s2 = np.array([math.sin(2.0 * x) for x in th])[:, None]
+        c2 = np.array([math.cos(2.0 * x) for x in th])[:, None]
+        au, bw = self._au, self._bw
+        p = self.centre + s1 * au + s2 * bw
+        v = (om * c1) * au + ((2.0 * om) * c2) * bw
+        a = ((-om * om) * s1) * au + ((-4.0 * om * om) * s2) * bw
+        return TrajectorySample(p, v, a)

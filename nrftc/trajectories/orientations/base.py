@@ -64,6 +64,16 @@ class Orientation(Plugin, ABC):
             ``(R (3, 3), omega (3,) [rad/s], omegadot (3,) [rad/s^2])``, world frame.
         """
 
+    def sample_many(self, ts: np.ndarray) -> OrientationSample:
+        """The samples at every time of ``ts`` (N,) [s]: ``R`` (N, 3, 3), ``omega`` and ``omegadot`` (N, 3).
+
+        Row k equals ``sample(ts[k])`` bit for bit; this default calls :meth:`sample` per time.
+        """
+        rows = [self.sample(float(t)) for t in ts]
+        if not rows:
+            return OrientationSample(np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)))
+        return OrientationSample(*(np.array([np.asarray(r[i], dtype=float) for r in rows]) for i in range(3)))
+
     @classmethod
     def from_spec(cls, params: Mapping[str, Any], path: str, **context: Any) -> Orientation:
         """Construct from the spec's parameters (without ``type``) and the context (``start_rotation``)."""

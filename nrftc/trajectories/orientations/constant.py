@@ -62,3 +62,8 @@ class ConstantOrientation(Orientation):
     def sample(self, t: float) -> OrientationSample:
         """Return ``(R (3, 3), omega = 0 (3,), omegadot = 0 (3,))`` at any ``t`` [s]."""
         return OrientationSample(self.R.copy(), self._zero.copy(), self._zero.copy())
+
+    def sample_many(self, ts: np.ndarray) -> OrientationSample:
+        """``R`` (N, 3, 3) (a read-only broadcast of the one rotation: stride 0), zeros (N, 3) twice."""
+        n = len(ts)
+        return OrientationSample(np.broadcast_to(self.R, (n, 3, 3)), np.zeros((n, 3)), np.zeros((n, 3)))
