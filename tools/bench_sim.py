@@ -9,9 +9,14 @@ in the same process and interleaved round by round, the perf floor's 10 s RK4 lo
 log). It prints per controller the wall time [s], the real-time factor, the time per control
 step [us], the floor's wall time and the ratio (median of the per-round ratios).
 
+With ``--split`` it also times the control step inside the run (a wrapper around
+``Controller.compute``) and prints the rest of the run per step (plant, reference, force,
+disturbance, log) beside the floor's RK4 loop with no controller (tau = 0: its four ABA, three
+integrates and the vector arithmetic), and their ratio: the part of a run outside the control step.
+
 Usage::
 
-    python tools/bench_sim.py [CONFIG ...] [--rounds 5] [--floor DIR]
+    python tools/bench_sim.py [CONFIG ...] [--rounds 5] [--floor DIR] [--controller NAME] [--split]
 
 Default configs: configs/paper_table2.yaml, configs/ur5_circle_pose.yaml, configs/panda_figure8.yaml.
 """
@@ -21,6 +26,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,6 +46,8 @@ def main() -> int:
     ap.add_argument("configs", nargs="*")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds per controller")
     ap.add_argument("--floor", help="the perf floor's folder (default: found next to the checkout)")
+    ap.add_argument("--controller", action="append", help="only the controllers of this name (repeatable)")
+    ap.add_argument("--split", action="store_true", help="also the run minus its control step vs the floor's RK4 part")
     args = ap.parse_args()
     configs = args.configs or [c for c in DEFAULTS if (ROOT / c).is_file()]
     fdir = bl.floor_dir(args.floor)
@@ -47,14 +55,32 @@ def main() -> int:
     print(
         f"{'config':<18} {'controller':<8} {'T [s]':>5} {'wall [s]':>8} {'x real':>7} {'us/step':>7}"
         + (f" {'floor [s]':>9} {'ratio':>6}" if floor else "")
+        + (f" {'ctrl us':>7} {'rest us':>7}" if args.split else "")
+        + (f" {'fl rk4 us':>9} {'rest ratio':>10}" if args.split and floor else "")
     )
     for cfg in configs:
         exp = load_experiment(ROOT / cfg if not Path(cfg).is_absolute() else cfg)
         for i, (name, _) in enumerate(exp.controller_specs):
-            last = {}
+            if args.controller and name not in args.controller:
+                continue
+            last: dict = {}
+            ctrl_s: list[float] = []
 
-            def run_toolkit(i=i, exp=exp, last=last):
-                last["log"] = exp.simulate(exp.build_controllers()[i])
+            def run_toolkit(i=i, exp=exp, last=last, ctrl_s=ctrl_s):
+                ctrl = exp.build_controllers()[i]
+                if args.split:  # time the control step inside the run
+                    compute, clock, spent = ctrl.compute, time.perf_counter, [0.0]
+
+                    def timed(*a, _c=compute, _s=spent, **kw):
+                        t0 = clock()
+                        out = _c(*a, **kw)
+                        _s[0] += clock() - t0
+                        return out
+
+                    ctrl.compute = timed
+                last["log"] = exp.simulate(ctrl)
+                if args.split:
+                    ctrl_s.append(spent[0])
 
             fns = [run_toolkit]
             if floor is not None:
@@ -66,6 +92,12 @@ def main() -> int:
                     sim.sim_rk4(r["model"], ctrl_mod.make_controller(r, dt, "tight"), r["q0"], n, dt)
 
                 fns.append(run_floor)
+                if args.split:
+
+                    def run_floor_rk4(r=r, n=n_floor, dt=exp.sim.dt, sim=sim):
+                        sim.sim_rk4(r["model"], None, r["q0"], n, dt)
+
+                    fns.append(run_floor_rk4)
             times = bl.interleaved(fns, args.rounds)
             log = last["log"]
             wall = statistics.median(times[0])
@@ -75,6 +107,13 @@ def main() -> int:
             line = f"{Path(cfg).stem:<18} {name:<8} {T:>5.1f} {wall:>8.3f} {T / wall:>7.1f} {wall / steps * 1e6:>7.1f}"
             if floor is not None:
                 line += f" {statistics.median(times[1]):>9.3f} {bl.ratio(times[0], times[1]):>6.2f}"
+            if args.split:
+                rest = [w - c for w, c in zip(times[0], ctrl_s[-len(times[0]) :])]
+                us = 1e6 / steps
+                line += f" {statistics.median(ctrl_s) * us:>7.1f} {statistics.median(rest) * us:>7.1f}"
+                if floor is not None:
+                    fl = statistics.median(times[2]) / exp.sim.n_control * 1e6
+                    line += f" {fl:>9.1f} {bl.ratio(rest, times[2]):>10.2f}"
             print(line + status, flush=True)
     print(
         f"(median of {args.rounds} interleaved rounds; ratio = toolkit / floor, median of the per-round ratios; "

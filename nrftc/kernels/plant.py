@@ -182,32 +182,51 @@ def make_rk4(plant: Any, dt: float) -> Advance | None:
     h2 = 0.5 * dt
     s6 = dt / 6.0
     begin, stage, end, add_force, add_d = rk4_begin, rk4_stage, rk4_end, rk4_force, _add_disturbance
+    py_stage = torque is not None  # a disturbance called from Python at each stage
+    nones = (None, None, None)
     kf_cache: list[Any] = [None, None]  # (f, Kf f): Kf f once per value of f (the stages share it)
 
-    def torque_at(ts: float) -> None:
+    def with_force(f: Any) -> None:
+        """Add ``-J^T Kf f`` at the stage's q to its torque (f not None)."""
+        if kf_cache[0] is not f:
+            kf_cache[0], kf_cache[1] = f, Kf * f
+        add_force(W, cfj(model, data, qs, fid, _LWA), rows, kf_cache[1], has_d)
+
+    def torque_at(ts: float, f: Any) -> None:
         """The rest of a stage's torque after the kernel set up its state: Python's tau_d, then the force."""
         if torque is not None:
             d_row[:] = torque(ts, qs, vs)
             add_d(W)
-        f = force(ts, None, None) if hf is not None else None
         if f is not None:
-            if kf_cache[0] is not f:
-                kf_cache[0], kf_cache[1] = f, Kf * f
-            add_force(W, cfj(model, data, qs, fid, _LWA), rows, kf_cache[1], has_d)
+            with_force(f)
 
     def advance(t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, q_out: np.ndarray, v_out: np.ndarray) -> float:
+        th, te = t + h2, t + dt
+        # the force of time alone, once per stage time (the two mid-stages share t + h2)
+        f1, fh, fe = (force(t, None, None), force(th, None, None), force(te, None, None)) if hf is not None else nones
         begin(W, q, v, tau, dist)
-        torque_at(t)
+        if py_stage:
+            torque_at(t, f1)
+        elif f1 is not None:
+            with_force(f1)
         a = aba(model, data, qs, vs, taus)
-        th = t + h2
         stage(W, a, 1, h2, dt, dist)
-        torque_at(th)
+        if py_stage:
+            torque_at(th, fh)
+        elif fh is not None:
+            with_force(fh)
         a = aba(model, data, qs, vs, taus)
         stage(W, a, 2, h2, dt, dist)
-        torque_at(th)
+        if py_stage:
+            torque_at(th, fh)
+        elif fh is not None:
+            with_force(fh)
         a = aba(model, data, qs, vs, taus)
         stage(W, a, 3, h2, dt, dist)
-        torque_at(t + dt)
+        if py_stage:
+            torque_at(te, fe)
+        elif fe is not None:
+            with_force(fe)
         return end(W, aba(model, data, qs, vs, taus), s6, q_out, v_out)
 
     return advance
