@@ -63,16 +63,19 @@ class WindowedSinusoid:
         self.offset = as_vector(offset, n, join(path, "offset"))
         self.t_on, self.t_off = as_window(t_on, t_off, path)
         self._has_offset = bool(np.any(self.offset != 0.0))
+        # per entry in plain floats (a few times cheaper than four NumPy ufuncs on a small vector); the same
+        # operations as sin(omega t + phase) * amplitude + offset on arrays, and math.sin is the C library's
+        # sine, which NumPy's float64 sin also computes on this machine kind (tests/test_simloop.py checks)
+        self._terms = list(zip(self.omega.tolist(), self.phase.tolist(), self.amplitude.tolist(), self.offset.tolist()))
 
     def value(self, t: float) -> np.ndarray:
         """The value (n,) at time t [s]."""
         if t < self.t_on or t >= self.t_off:
             return np.zeros(self.n)
-        out = np.sin(self.omega * t + self.phase)
-        out *= self.amplitude
+        sin = math.sin
         if self._has_offset:
-            out += self.offset
-        return out
+            return np.array([sin(w * t + p) * a + o for w, p, a, o in self._terms])
+        return np.array([sin(w * t + p) * a for w, p, a, _ in self._terms])
 
     def bound(self) -> np.ndarray:
         """``|offset| + |amplitude|`` (n,): a bound on the value over all time."""

@@ -184,3 +184,17 @@ def test_a_replaced_plant_step_is_what_the_loop_calls(two_link):
     log = simulate(exp.build_controllers()[2], plant, exp.reference, exp.q0, exp.v0, exp.sim)
     assert log.status == "ok" and len(calls) == exp.sim.n_control
     assert nrftc.kernels.jit_enabled()  # the kernels were available: the hook, not their absence, chose the path
+
+
+@pytest.mark.parametrize("offset", [0.0, [0.3, -0.2, 0.0]])
+def test_windowed_sinusoid_in_floats_equals_the_numpy_formula_bit_for_bit(offset):
+    from nrftc.signals import WindowedSinusoid
+
+    amplitude, omega, phase = [5.5, 1.3, -0.7], [5.0, 3.1, 0.2], [0.0, 1.5707963267948966, -20.0]
+    law = WindowedSinusoid(amplitude, omega, phase, offset, 0.0, None, 3, "x")
+    rng = np.random.default_rng(5)
+    for t in np.concatenate([np.arange(4000) * 1e-3 + 0.5e-3, 100.0 * rng.random(2000)]).tolist():
+        expected = np.sin(law.omega * t + law.phase) * law.amplitude
+        if law._has_offset:
+            expected = expected + law.offset
+        assert law.value(t).tobytes() == expected.tobytes(), t
