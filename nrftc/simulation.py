@@ -238,19 +238,33 @@ def _sample_reference(
 
     Returns:
         The table, and for a rotational task the list of the poses ``xd`` (copies), else None.
+
+    Raises:
+        InputError: a sample of another shape than (m,) (or an xd that is not a ``pin.SE3`` on a rotational task).
     """
+    m, n = task.m, len(ts)
     xds, vel, acc, poses = [], [], [], []
+
+    def vector(value: Any, name: str, t: float) -> np.ndarray:
+        arr = np.array(value, dtype=float)  # a copy: a plug-in may reuse its arrays
+        if arr.shape != (m,):
+            raise InputError("simulate", "reference", f"gave {name} of shape {arr.shape} at t = {t:g}: expected ({m},)")
+        return arr
+
     for t in ts.tolist():
         xd, xd_dot, xd_ddot = reference(t)
-        vel.append(np.array(xd_dot, dtype=float))
-        acc.append(np.array(xd_ddot, dtype=float))
+        vel.append(vector(xd_dot, "xd_dot", t))
+        acc.append(vector(xd_ddot, "xd_ddot", t))
         if task.rotational:
+            if not isinstance(xd, pin.SE3):
+                raise InputError(
+                    "simulate", "reference", f"gave xd = {type(xd).__name__} at t = {t:g}: expected a pin.SE3"
+                )
             pose = pin.SE3(np.array(xd.rotation), np.array(xd.translation))  # a copy: a plug-in may reuse its pose
             poses.append(pose)
             xds.append(np.concatenate([pose.translation, pin.log3(pose.rotation)])[task.index])
         else:
-            xds.append(np.array(xd, dtype=float))
-    m, n = task.m, len(ts)
+            xds.append(vector(xd, "xd", t))
     xd_a, vel_a, acc_a = (np.array(c, dtype=float).reshape(n, m) for c in (xds, vel, acc))
     if task.rotational:
         p = np.array([pose.translation for pose in poses], dtype=float).reshape(n, 3)

@@ -198,3 +198,23 @@ def test_windowed_sinusoid_in_floats_equals_the_numpy_formula_bit_for_bit(offset
         if law._has_offset:
             expected = expected + law.offset
         assert law.value(t).tobytes() == expected.tobytes(), t
+
+
+def test_a_reference_of_the_wrong_shape_is_refused_before_the_run(two_link, ur5_pose):
+    from nrftc.exceptions import InputError
+    from nrftc.simulation import SimSettings
+
+    settings = SimSettings(T=0.002, dt=1e-3, control_dt=1e-3)
+    ctrl = nrftc.build_controller(two_link, {"law": "nrftc"}, dt=1e-3)
+    plant = Plant(two_link.model, two_link.ee_frame_id, two_link.task.index)
+    q0 = np.array([0.3, 0.9])
+    z2, z3 = np.zeros(2), np.zeros(3)
+    with pytest.raises(InputError, match=r"reference.*xd of shape \(3,\) at t = 0: expected \(2,\)"):
+        simulate(ctrl, plant, lambda t: (z3, z2, z2), q0, z2, settings)
+    with pytest.raises(InputError, match=r"reference.*xd_dot of shape \(3,\) at t = 0.001"):
+        simulate(ctrl, plant, lambda t: (z2, z3 if t > 0 else z2, z2), q0, z2, settings)
+    pose = nrftc.build_controller(ur5_pose, {"law": "nrftc"}, dt=1e-3)
+    plant6 = Plant(ur5_pose.model, ur5_pose.ee_frame_id, ur5_pose.task.index)
+    z6 = np.zeros(6)
+    with pytest.raises(InputError, match=r"expected a pin\.SE3"):
+        simulate(pose, plant6, lambda t: (z6, z6, z6), np.full(6, 0.3), z6, settings)
