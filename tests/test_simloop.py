@@ -3,6 +3,8 @@ before the loop (``sample_many``), the preallocated log rows (issue 14)."""
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -154,20 +156,34 @@ def test_the_log_copies_a_controller_that_reuses_its_buffers():
     """The contract with a kernel controller: tau and ``last``'s arrays are overwritten by the next compute."""
     exp = load_experiment(PAPER, ["sim.T=0.2", "human_force.t_on=0.1"])
     reference = exp.simulate(exp.build_controllers()[2])
-    ctrl = exp.build_controllers()[2]
-    orig = ctrl.compute
-    tau_buf = np.zeros(2)
-    bufs = {k: np.zeros(2) for k in ("e", "edot", "s", "Fx")}
 
-    def compute(*args, **kw):
-        tau_buf[:] = orig(*args, **kw)
-        for k, b in bufs.items():
-            b[:] = getattr(ctrl.last, k)
-            setattr(ctrl.last, k, b)
-        return tau_buf
+    class Reusing:
+        """The controller, returning the same tau array and ``last`` arrays at every step."""
 
-    ctrl.compute = compute
+        def __init__(self, inner):
+            self.inner, self.robot, self.name = inner, inner.robot, inner.name
+            self.tau = np.zeros(inner.robot.nv)
+            m = inner.robot.task.m
+            self.last = SimpleNamespace(e=np.zeros(m), edot=np.zeros(m), s=np.zeros(m), Fx=np.zeros(m))
+            self.ids = {id(self.tau)} | {id(getattr(self.last, k)) for k in ("e", "edot", "s", "Fx")}
+
+        @property
+        def placement(self):
+            return self.inner.placement
+
+        def reset(self):
+            self.inner.reset()
+
+        def compute(self, *args, **kw):
+            self.tau[:] = self.inner.compute(*args, **kw)
+            for k in ("e", "edot", "s", "Fx"):
+                getattr(self.last, k)[:] = getattr(self.inner.last, k)
+            self.last.sigma_min, self.last.regularized = self.inner.last.sigma_min, self.inner.last.regularized
+            return self.tau
+
+    ctrl = Reusing(exp.build_controllers()[2])
     _assert_same(exp.simulate(ctrl), reference)
+    assert ctrl.ids == {id(ctrl.tau)} | {id(getattr(ctrl.last, k)) for k in ("e", "edot", "s", "Fx")}
 
 
 def test_a_replaced_plant_step_is_what_the_loop_calls(two_link):
