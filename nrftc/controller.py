@@ -267,11 +267,11 @@ class Controller:
         if not k.euclidean:
             k.ns[2] = pin.difference(model, q, self.null_space.posture)  # type: ignore[union-attr]
         try:
-            tau = k.kernel(J6, a6, q, v, xp, xR, xd_dot, xd_ddot, f, *fixed)
+            status = k.kernel(J6, a6, q, v, xp, xR, xd_dot, xd_ddot, f, *fixed)
         except TypeError:  # a read-only array (the compiled signature takes writable ones): run on copies
             xp, xR, f = np.array(xp), np.array(xR), np.array(f)
-            tau = k.kernel(J6, a6, np.array(q), np.array(v), xp, xR, np.array(xd_dot), np.array(xd_ddot), f, *fixed)
-        smin, eps, status, axis, _fault = k.out.tolist()
+            status = k.kernel(J6, a6, np.array(q), np.array(v), xp, xR, np.array(xd_dot), np.array(xd_ddot), f, *fixed)
+        smin, eps, _status, axis, _fault = k.out.tolist()
         ct.sigma_min, ct.eps = smin, eps
         ct._chol = ct._explicit = False
         ct._Dx = ct._Jbar = ct._hx = ct._h_acc = None
@@ -281,7 +281,7 @@ class Controller:
             self._compiled_failure(status, int(axis), q, v, xd, xd_dot, xd_ddot, f_ext)
         last = self.last
         last.sigma_min, last.regularized = smin, eps > 0.0
-        return tau
+        return k.tau.copy()
 
     def _compiled_failure(
         self, status: float, axis: int, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any

@@ -46,7 +46,7 @@ def warm() -> bool:
     """
     if not jit_enabled():
         return False
-    from . import control  # noqa: F401  (compiles or loads the cached control step)
+    from . import control, plant  # noqa: F401  (compile or load the cached control and plant steps)
 
     return True
 

@@ -38,6 +38,7 @@ class CompiledStep:
         fixed_f / fixed_nof: the fixed arguments (a tuple) for a call with / without a sensed force
             (they differ in the "has a force" flag only).
         out: ``[sigma_min, eps, status, axis, fault]`` (5,), written by each call.
+        tau: the torque (nv,), written by each call (the controller returns a copy).
         rec: ``[e, edot, s, Fx]`` (4, m), written by each call (the controller's ``last`` views its rows).
         lsmc: the kernel is LSMC's (eq. 32; it reads the Coriolis matrix and Jdot); Dx, Cx: its (m, m) outputs.
         xR_none: a (3, 3) placeholder for tasks without rotation.
@@ -89,6 +90,7 @@ class CompiledStep:
                 self.ns[2] = ns.posture
         NS = self.ns if self.ns is not None else np.zeros((3, nv))
         self.out = np.zeros(5)
+        self.tau = np.zeros(nv)
         self.rec = np.zeros((4, m))
         W = np.zeros((nv, nv + 2 * m))
         self.xR_none = np.eye(3)
@@ -100,6 +102,7 @@ class CompiledStep:
             DC = np.zeros((2 * m, m))
             self.Dx, self.Cx = DC[:m], DC[m:]
             head, tail = (ct.data.C, *head), (*tail, DC)
+        tail = (*tail, self.tau)
         self.fixed_nof = (*head, self.I_nof, P, *tail)
         self.fixed_f = (*head, self.I_f, P, *tail)
 

@@ -371,15 +371,15 @@ _FIXED = (
     f"{_V}, {_Mx}"
 )
 _PER_CALL = f"{_V}, {_V}, {_V}, {_Mx}, {_V}, {_V}, {_V}"  # q, v, xp, xR, xd_dot, xd_ddot, f
-_SIGNATURE = f"float64[::1]({_Mx}, {_V}, {_PER_CALL}, {_FIXED})"
-_SIGNATURE_LSMC = f"float64[::1]({_Mx}, {_Mx}, {_PER_CALL}, {_Mx}, {_FIXED}, {_Mx})"
+_SIGNATURE = f"float64({_Mx}, {_V}, {_PER_CALL}, {_FIXED}, {_V})"
+_SIGNATURE_LSMC = f"float64({_Mx}, {_Mx}, {_PER_CALL}, {_Mx}, {_FIXED}, {_Mx}, {_V})"
 
 
 @njit(_SIGNATURE, cache=True)
 def control_step(
-    J6, a6, q, v, xp, xR, xd_dot, xd_ddot, f, M, nle, p, R, I, P, CS, CR, z, CF, NS, J, jdv, X, A, W, out, rec
+    J6, a6, q, v, xp, xR, xd_dot, xd_ddot, f, M, nle, p, R, I, P, CS, CR, z, CF, NS, J, jdv, X, A, W, out, rec, tau
 ):
-    """One NRFTC-form control step after Pinocchio's calls; returns tau (nv,) [N m] (the module doc has the math).
+    """One NRFTC-form control step after Pinocchio's calls into tau (nv,) [N m]; returns the status (module doc).
 
     The arguments that change every call come first, then the fixed ones (live views and buffers the
     caller binds once: :class:`~nrftc.kernels.binding.CompiledStep`).
@@ -396,15 +396,17 @@ def control_step(
         CF: ``[a_f, b_f]`` (2, m) of ``Ff = a_f + b_f f``; NS: ``[kp, kd, posture or q_posture - q]`` (3, nv);
         J, jdv, X, A: the record's J (m, nv), ``Jdot v`` (m,), ``D^-1 J^T`` (nv, m), ``Lambda^-1`` (m, m),
             written; W: scratch (nv, nv + 2 m); out: ``[sigma_min, eps, status, axis, fault]``, written;
-        rec: ``[e, edot, s, Fx]`` (4, m), written (Fx includes Ff).
+        rec: ``[e, edot, s, Fx]`` (4, m), written (Fx includes Ff); tau: the torque (nv,), written.
+
+    Writing into tau instead of returning a new array saves numba's boxing of a fresh array (about
+    0.6 us a call); the caller copies it.
     """
     m = I[I_M]
     nv = I[I_NV]
-    tau = np.empty(nv)
     out[2] = 0.0
     if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
         out[2] = 1.0
-        return tau
+        return 1.0
     e = rec[0]
     ed = rec[1]
     s = rec[2]
@@ -415,7 +417,7 @@ def control_step(
     status = _factor(I, P, M, J, X, A, W, out)
     if status != 0.0:
         out[2] = status
-        return tau
+        return status
     a_eq = np.empty(m)
     g = np.empty(m)
     for i in range(m):  # the surface first: a fault leaves the robust state untouched
@@ -424,7 +426,7 @@ def control_step(
             out[2] = 2.0
             out[3] = i
             out[4] = fault
-            return tau
+            return 2.0
         s[i] = si
         a_eq[i] = ai
         g[i] = gi
@@ -438,15 +440,15 @@ def control_step(
     cho_solve(W[:m, nv + m : nv + 2 * m], m, Fx, Fx)  # Fx = Dx a + hx
     _force_compensation(I, CF, f, Fx)
     _torque(I, NS, M, nle, q, v, J, X, W, Fx, tau)
-    return tau
+    return 0.0
 
 
 @njit(_SIGNATURE_LSMC, cache=True)
 def lsmc_step(
     J6, dJ6, q, v, xp, xR, xd_dot, xd_ddot, f, C, M, nle, p, R, I, P, CS, CR, z, CF, NS, J, jdv, X, A, W, out, rec,
-    DC,
+    DC, tau,
 ):  # fmt: skip
-    """One LSMC step (eq. 32) after Pinocchio's calls; returns tau (nv,) [N m].
+    """One LSMC step (eq. 32) after Pinocchio's calls into tau (nv,) [N m]; returns the status.
 
     Like :func:`control_step`, with ``dJ6`` the frame Jacobian's time variation (6, nv) (``Jdot v = dJ v``)
     and ``C`` the Coriolis matrix (nv, nv); it forms ``Dx = Lambda``, ``Jbar = D^-1 J^T Dx``,
@@ -458,11 +460,10 @@ def lsmc_step(
     """
     m = I[I_M]
     nv = I[I_NV]
-    tau = np.empty(nv)
     out[2] = 0.0
     if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
         out[2] = 1.0
-        return tau
+        return 1.0
     e = rec[0]
     ed = rec[1]
     s = rec[2]
@@ -477,7 +478,7 @@ def lsmc_step(
     status = _factor(I, P, M, J, X, A, W, out)
     if status != 0.0:
         out[2] = status
-        return tau
+        return status
     Lc = W[:m, nv + m : nv + 2 * m]
     Dx = DC[:m]
     Cx = DC[m:]
@@ -539,4 +540,4 @@ def lsmc_step(
         Fx[i] = acc + r_[i]
     _force_compensation(I, CF, f, Fx)
     _torque(I, NS, M, nle, q, v, J, X, W, Fx, tau)
-    return tau
+    return 0.0
