@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -14,6 +15,15 @@ from .base import Disturbance
 
 PAPER_AMPLITUDES = (1.1, 1.3)
 """The paper's two-link amplitudes [N m]."""
+
+
+def paper_axis(a: float, v: float) -> float:
+    """One joint of the paper's disturbance: ``a sin(v)`` [N m] for amplitude a [N m] and velocity v [rad/s].
+
+    Written once in plain floats (``math.sin``) in the subset numba compiles: :meth:`PaperDisturbance.torque`
+    and the compiled plant step (:mod:`nrftc.kernels.plant`) run this same function.
+    """
+    return a * math.sin(v)
 
 
 class PaperDisturbance(Disturbance):
@@ -38,10 +48,14 @@ class PaperDisturbance(Disturbance):
         if amplitudes is PAPER_AMPLITUDES and self.nv != 2:
             raise _missing(apath, self.nv)
         self.amplitudes = as_vector(amplitudes, self.nv, apath)
+        self._amps: list[float] = self.amplitudes.tolist()
+
+    AXIS = staticmethod(paper_axis)
 
     def torque(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Return a * sin(v) (nv,) [N m]."""
-        return self.amplitudes * np.sin(v)
+        """Return a * sin(v) (nv,) [N m], joint by joint (:func:`paper_axis`)."""
+        axis = self.AXIS
+        return np.array([axis(a, vi) for a, vi in zip(self._amps, np.asarray(v, dtype=float).tolist())])
 
     def bound(self) -> np.ndarray:
         """|a| (nv,) [N m]."""

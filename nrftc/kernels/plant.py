@@ -20,6 +20,7 @@ machine, then loaded from numba's cache); import it only after ``jit_enabled()``
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable
 from typing import Any
@@ -27,7 +28,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from . import njit
+from ..disturbances.paper import paper_axis
+from . import drop_stale_cache, njit
+
+# the cached kernels compile the paper disturbance's function in: an edit to its file discards the cache too
+drop_stale_cache(__file__, [inspect.getfile(paper_axis)])
+_paper = njit(inline="always")(paper_axis)
 
 # the rows of the work array W (N_ROWS, nv)
 Q, V, TAU, AMP, QS, VS, TAUS, D, V2, V3, V4, A1, A2, A3, A4 = range(15)
@@ -44,7 +50,7 @@ def _stage_torque(W: np.ndarray, dist: int) -> None:  # pragma: no cover
     """The stage torque without the human force: ``tau + tau_d`` (``tau_d = amp sin(v)`` for DIST_SINE)."""
     for i in range(W.shape[1]):
         if dist == DIST_SINE:
-            W[D, i] = W[AMP, i] * math.sin(W[VS, i])
+            W[D, i] = _paper(W[AMP, i], W[VS, i])  # the paper's a sin(v), written once in paper_axis
             W[TAUS, i] = W[TAU, i] + W[D, i]
         elif dist == DIST_PYTHON:
             W[TAUS, i] = W[TAU, i] + W[D, i]
