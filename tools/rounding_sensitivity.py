@@ -5,7 +5,7 @@ A change that alters only the last bits of a control step (another summation ord
 kernel) moves a sliding-mode run by however much the run amplifies rounding: little for a smooth
 law, a lot where the robust term switches sign every few steps (chattering) or sensor noise drives
 it. This measures that amplification directly, with the code as it is: each controller of the
-config runs twice, once as configured and once with the plant's first link mass moved to the next
+config runs twice, once as configured and once with every link mass of the plant moved to the next
 float (``np.nextafter``, 1e-16 relative: a rounding-sized change of every step's dynamics, as a
 change of summation order is; a one-ulp change of the start state alone can be damped out by the
 transient before the sliding phase, where the amplification happens), and the tool prints the
@@ -15,7 +15,7 @@ for a change: differences of the same size as this one-ulp plant's are rounding,
 
 Usage::
 
-    python tools/rounding_sensitivity.py configs/ur5_circle_pose.yaml [--controller NRFTC] [--set sim.T=5]
+    python tools/rounding_sensitivity.py configs/ur5_circle_pose.yaml [--controller NRFTC] [--set sim.T=5] [--rel 1e-14]
 """
 
 from __future__ import annotations
@@ -41,20 +41,36 @@ def main() -> int:
     ap.add_argument("config")
     ap.add_argument("--controller", action="append", help="only these controllers (by name)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override")
+    ap.add_argument(
+        "--rel", type=float, default=0.0,
+        help="change the masses by this relative amount instead of one ulp (e.g. 1e-14: the size of the "
+        "per-step torque differences between two implementations)",
+    )  # fmt: skip
     args = ap.parse_args()
     exp = load_experiment(args.config, overrides=args.set)
-    inertias = exp.plant_model.inertias
-    body = next(j for j in range(1, len(inertias)) if inertias[j].mass > 0)
-    mass = inertias[body].mass
+    model = exp.plant_model
+    masses = [model.inertias[j].mass for j in range(len(model.inertias))]
+
+    def set_masses(values: list[float]) -> None:
+        for j, value in enumerate(values):
+            inertia = model.inertias[j]
+            inertia.mass = value
+            model.inertias[j] = inertia
+
+    # one ulp up on every link (a link whose centre of mass lies on its joint axis, as a UR5's first
+    # link's does, would not change the dynamics alone)
+    def nudge(mm: float) -> float:
+        return (mm * (1.0 + args.rel) if args.rel else float(np.nextafter(mm, np.inf))) if mm > 0 else mm
+
+    nudged = [nudge(mm) for mm in masses]
     for i, (name, _) in enumerate(exp.controller_specs):
         if args.controller and name not in args.controller:
             continue
         runs = []
-        for value in (mass, float(np.nextafter(mass, np.inf))):
-            inertia = inertias[body]
-            inertia.mass = value
-            exp.plant_model.inertias[body] = inertia
+        for values in (masses, nudged):
+            set_masses(values)
             runs.append(run_controller(exp, exp.build_controllers()[i]))
+        set_masses(masses)
         (la, ma), (lb, mb) = runs
         diffs = []
         for key, x in la.arrays().items():
