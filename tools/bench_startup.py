@@ -28,8 +28,15 @@ sys.path.insert(0, str(ROOT / "tools"))
 
 import _benchlib as bl  # noqa: E402
 
-# (label, python arguments, the label of the reference it is compared with, the target ratio)
-CASES = (
+# the first control step of a process: load the reference arm, build NRFTC, compute once
+FIRST_STEP = (
+    "import numpy as np, nrftc; r = nrftc.load_robot('urdf/two_link_planar.urdf', ee_frame='ee', task='xy'); "
+    "c = nrftc.build_controller(r); c.compute(0.0, np.array([0.3, 1.2]), np.zeros(2), np.array([0.6, 0.6]), "
+    "np.zeros(2), np.zeros(2))"
+)
+
+# (label, python arguments, the label of the reference it is compared with, the target ratio[, extra env])
+CASES: tuple[tuple, ...] = (
     ("python -c pass", ["-c", "pass"], None, None),
     ("import pinocchio", ["-c", "import pinocchio"], None, None),
     ("import nrftc", ["-c", "import nrftc"], "import pinocchio", 1.2),
@@ -37,6 +44,9 @@ CASES = (
     ("import nrftc.experiment", ["-c", "import nrftc.experiment"], "import pinocchio", None),
     ("nrftc --help", ["-m", "nrftc", "--help"], "python -c pass", 3.0),
     ("nrftc run --help", ["-m", "nrftc", "run", "--help"], "python -c pass", 3.0),
+    # what the compiled kernels add to a process's first step (numba's import and its cache load)
+    ("first step, NRFTC_JIT=0", ["-c", FIRST_STEP], None, None, {"NRFTC_JIT": "0"}),
+    ("first step, compiled", ["-c", FIRST_STEP], "first step, NRFTC_JIT=0", None),
 )
 
 
@@ -52,12 +62,17 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=15)
     args = ap.parse_args()
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    for _, a, _, _ in CASES:  # warm the file cache and the bytecode caches
-        run_once(a, env)
-    times = bl.interleaved([lambda a=a: run_once(a, env) for _, a, _, _ in CASES], args.rounds)
+    envs = [dict(env, **(c[4] if len(c) > 4 else {})) for c in CASES]
+    for c, e in zip(CASES, envs):  # warm the file cache, the bytecode caches and the kernels' cache
+        run_once(c[1], e)
+    def timer(a: list[str], e: dict[str, str]):
+        return lambda: run_once(a, e)
+
+    times = bl.interleaved([timer(c[1], e) for c, e in zip(CASES, envs)], args.rounds)
     by_label = {c[0]: t for c, t in zip(CASES, times)}
     print(f"{'command':<26} {'wall [ms]':>9}  {'ratio':>6}  vs                 target")
-    for (label, _, ref, target), t in zip(CASES, times):
+    for c, t in zip(CASES, times):
+        label, _, ref, target = c[:4]
         line = f"{label:<26} {statistics.median(t) * 1e3:>9.0f}"
         if ref is not None:
             line += f"  {bl.ratio(t, by_label[ref]):>6.2f}  {ref:<18} {'' if target is None else f'<= {target}'}"
