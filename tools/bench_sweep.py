@@ -72,13 +72,39 @@ def sweep_seconds(spec_dict: dict, workers: int, tmp: Path) -> float:
     return dt
 
 
+def cores_check(points: int, T: float) -> int:
+    """Print the wall time of the bare runs of ``points`` points in one process, then in two at once."""
+    import subprocess
+
+    code = (
+        f"import sys, tempfile; sys.path.insert(0, {str(ROOT / 'tools')!r}); from pathlib import Path; "
+        "from bench_sweep import bare_seconds, sweep_spec; d = Path(tempfile.mkdtemp()); "
+        f"bare_seconds(sweep_spec(2, {T}), d); print(bare_seconds(sweep_spec({points}, {T}), d))"
+    )
+
+    def run(k: int) -> list[float]:
+        procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True) for _ in range(k)]
+        return [float(p.communicate()[0]) for p in procs]
+
+    alone, together = run(1), run(2)
+    print(f"{points} bare points: {alone[0]:.2f} s in one process alone, {together[0]:.2f} s / {together[1]:.2f} s "
+          f"in two side by side ({max(together) / alone[0]:.2f}x)")  # fmt: skip
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print its table; exit 0 (the targets are reported, not enforced)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=24, help="points in the sweep")
     ap.add_argument("--T", type=float, default=2.0, help="simulated time per point [s]")
     ap.add_argument("--json", help="also write the numbers to this file")
+    ap.add_argument(
+        "--cores", action="store_true",
+        help="only check what the machine gives: the bare runs in one process, then in two side by side",
+    )  # fmt: skip
     args = ap.parse_args(argv)
+    if args.cores:
+        return cores_check(args.points, args.T)
     spec = sweep_spec(args.points, args.T)
     small = sweep_spec(2, args.T)
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as d:
