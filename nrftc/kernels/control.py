@@ -254,10 +254,17 @@ def _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
 
 
 @njit(cache=True)
-def _task_errors(I, J6, v, p, R, xp, xR, xd_dot, J, e, ed):
-    """The task rows of J6 into J (m, nv); e (``[p - p_d, log3(R R_d^T)]`` rows) and ``edot = J v - xd_dot``."""
+def _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec, out):
+    """A step's start: False (status 1 in out) if an input is not finite; else the task rows of J6 into J
+    (m, nv), and e (``[p - p_d, log3(R R_d^T)]`` rows) and ``edot = J v - xd_dot`` into rec's rows 0 and 1."""
+    out[2] = 0.0
+    if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
+        out[2] = 1.0
+        return False
     m = I[I_M]
     nv = I[I_NV]
+    e = rec[0]
+    ed = rec[1]
     for i in range(m):
         r = I[I_ROWS + i]
         for k in range(nv):
@@ -281,6 +288,7 @@ def _task_errors(I, J6, v, p, R, xp, xR, xd_dot, J, e, ed):
         for k in range(nv):
             acc += J[i, k] * v[k]
         ed[i] = acc - xd_dot[i]
+    return True
 
 
 @njit(cache=True)
@@ -403,15 +411,12 @@ def control_step(
     """
     m = I[I_M]
     nv = I[I_NV]
-    out[2] = 0.0
-    if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
-        out[2] = 1.0
+    if not _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec, out):
         return 1.0
     e = rec[0]
     ed = rec[1]
     s = rec[2]
     Fx = rec[3]
-    _task_errors(I, J6, v, p, R, xp, xR, xd_dot, J, e, ed)
     for i in range(m):
         jdv[i] = a6[I[I_ROWS + i]]
     status = _factor(I, P, M, J, X, A, W, out)
@@ -460,15 +465,12 @@ def lsmc_step(
     """
     m = I[I_M]
     nv = I[I_NV]
-    out[2] = 0.0
-    if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
-        out[2] = 1.0
+    if not _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec, out):
         return 1.0
     e = rec[0]
     ed = rec[1]
     s = rec[2]
     Fx = rec[3]
-    _task_errors(I, J6, v, p, R, xp, xR, xd_dot, J, e, ed)
     for i in range(m):  # Jdot v from the Jacobian's time variation (what the Coriolis form uses)
         r = I[I_ROWS + i]
         acc = 0.0

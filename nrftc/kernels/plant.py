@@ -211,29 +211,16 @@ def make_rk4(plant: Any, dt: float) -> Advance | None:
         # the force of time alone, once per stage time (the two mid-stages share t + h2)
         f1, fh, fe = (force(t, None, None), force(th, None, None), force(te, None, None)) if hf is not None else nones
         begin(W, q, v, tau, dist)
-        if py_stage:
-            torque_at(t, f1)
-        elif f1 is not None:
-            with_force(f1)
-        a = aba(model, data, qs, vs, taus)
-        stage(W, a, 1, h2, dt, dist)
-        if py_stage:
-            torque_at(th, fh)
-        elif fh is not None:
-            with_force(fh)
-        a = aba(model, data, qs, vs, taus)
-        stage(W, a, 2, h2, dt, dist)
-        if py_stage:
-            torque_at(th, fh)
-        elif fh is not None:
-            with_force(fh)
-        a = aba(model, data, qs, vs, taus)
-        stage(W, a, 3, h2, dt, dist)
-        if py_stage:
-            torque_at(te, fe)
-        elif fe is not None:
-            with_force(fe)
-        return end(W, aba(model, data, qs, vs, taus), s6, q_out, v_out)
+        a = None
+        for k, ts, f in ((0, t, f1), (1, th, fh), (2, th, fh), (3, te, fe)):  # RK4's four stages
+            if k:
+                stage(W, a, k, h2, dt, dist)  # store stage k's acceleration, set up stage k + 1
+            if py_stage:
+                torque_at(ts, f)
+            elif f is not None:
+                with_force(f)
+            a = aba(model, data, qs, vs, taus)
+        return end(W, a, s6, q_out, v_out)
 
     return advance
 
