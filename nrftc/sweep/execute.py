@@ -296,10 +296,11 @@ def run_sweep(
 
 
 def _warm_worker() -> bool:
-    """Import what a point needs (run once on each worker while the client validates)."""
+    """Import what a point needs and load the compiled kernels (once on each worker, while the client validates)."""
     from .. import config, experiment  # noqa: F401
     from . import worker  # noqa: F401
 
+    warm()  # the parent compiled them before starting the workers: this loads the cache
     return True
 
 
