@@ -453,7 +453,7 @@ class CoreTerms:
         # a + (J D^-1 nle - Jdot v), entry by entry in plain floats
         rhs = self.MiJT.T @ self.nle - self.Jdot_v
         rhs += a
-        return self._factor().solve(rhs)
+        return self._factor().solve(rhs).reshape(self.m)  # eigenpy gives a 1-vector as (1, 1)
 
     def null_space_force(self, tau0: np.ndarray) -> np.ndarray:
         """``Jbar^T tau0 = Dx J D^-1 tau0`` (m,): the task part of a joint torque tau0 (nv,) [N m].
@@ -462,7 +462,7 @@ class CoreTerms:
         """
         if self._explicit:
             return self.Jbar.T @ tau0
-        return self._factor().solve(self.MiJT.T @ tau0)
+        return self._factor().solve(self.MiJT.T @ tau0).reshape(self.m)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> CoreTerms:
         """Recompute every term at (q, v) into this record.
@@ -509,6 +509,8 @@ class CoreTerms:
             llt = self._llt_m
             llt.compute(M)
             X = llt.solve(J.T)  # D^-1 J^T (nv, m); D is checked positive definite at load time
+            if X.ndim == 1:  # eigenpy returns a one-column result as a vector: keep it (nv, 1)
+                X = X.reshape(-1, 1)
             Lam_inv = J @ X
             if smin < thr:
                 m = self.m

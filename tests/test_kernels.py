@@ -197,6 +197,14 @@ def test_lsmc_compiled_equals_plain_python_square_and_redundant(arm, request, py
     assert np.allclose(fast.law.fr.state, slow.law.fr.state, rtol=1e-12, atol=1e-14)
 
 
+@pytest.mark.parametrize("task", [["y"], ["rx", "ry", "rz"], ["y", "z", "rx"]])
+def test_one_axis_orientation_only_and_unordered_row_tasks(task, python_path):
+    robot = nrftc.load_robot("ur5", task=task)
+    for spec in ({"law": "nrftc", "null_space": {"kp": 5.0}}, {"law": "lsmc", "null_space": {"kp": 5.0}}):
+        fast, slow = _pair(robot, spec, python_path)
+        _agree(fast, slow, robot, n=20, seed=5, f=False)
+
+
 def test_singular_jacobian_is_damped_like_the_plain_path(two_link, python_path):
     fast, slow = _pair(two_link, {"law": "nrftc"}, python_path)
     q = np.array([0.4, 1e-4])  # the elbow stretched: sigma_min far below the threshold
