@@ -273,6 +273,7 @@ class Controller:
             status = k.kernel(J6, a6, np.array(q), np.array(v), xp, xR, np.array(xd_dot), np.array(xd_ddot), f, *fixed)
         smin, eps, _status, axis, _fault = k.out.tolist()
         ct.sigma_min, ct.eps = smin, eps
+        ct.J, ct.Jdot_v, ct.MiJT, ct._lam_inv = k.record  # what the kernel wrote, whatever rebound them since
         ct._chol = ct._explicit = False
         ct._Dx = ct._Jbar = ct._hx = ct._h_acc = None
         if k.lsmc:

@@ -241,6 +241,17 @@ def test_super_twisting_state_advances_resets_and_can_be_set(two_link):
     assert not np.allclose(tau_set, c.compute(0.0, q, v, xd, np.zeros(2), np.zeros(2)))
 
 
+def test_the_record_shows_the_last_compiled_call_even_after_a_manual_update(two_link):
+    c = nrftc.build_controller(two_link, {"law": "nrftc"}, dt=1e-3)
+    q, v, xd = np.array([0.3, 1.2]), np.array([0.1, -0.2]), np.array([0.6, 0.6])
+    c.terms.update(np.array([-0.5, 0.8]), np.zeros(2))  # rebinds the record's arrays
+    c.compute(0.0, q, v, xd, np.zeros(2), np.zeros(2))
+    ref = two_link.task_dynamics(q, v)
+    assert np.allclose(c.terms.J, ref.J, rtol=0, atol=1e-14)
+    assert np.allclose(c.terms.Dx, ref.Dx, rtol=1e-12, atol=1e-12)
+    assert np.allclose(c.terms.Jdot_v, ref.Jdot_v, rtol=1e-12, atol=1e-14)
+
+
 def test_user_surface_and_overridden_float_method_run_on_the_python_path(two_link):
     class Mine(SlidingSurface):
         name = "mine_kernel_test"

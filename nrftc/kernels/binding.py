@@ -39,6 +39,7 @@ class CompiledStep:
             (they differ in the "has a force" flag only).
         out: ``[sigma_min, eps, status, axis, fault]`` (5,), written by each call.
         tau: the torque (nv,), written by each call (the controller returns a copy).
+        record: the CoreTerms arrays the kernel writes: ``(J, Jdot_v, MiJT, Lambda^-1)``.
         rec: ``[e, edot, s, Fx]`` (4, m), written by each call (the controller's ``last`` views its rows).
         lsmc: the kernel is LSMC's (eq. 32; it reads the Coriolis matrix and Jdot); Dx, Cx: its (m, m) outputs.
         xR_none: a (3, 3) placeholder for tasks without rotation.
@@ -96,7 +97,10 @@ class CompiledStep:
         self.xR_none = np.eye(3)
         self.zeros_m = np.zeros(m)
         pl = ct.placement  # live views into the controller's pin.Data (updated by every Pinocchio call)
-        tail: tuple[Any, ...] = (CS, CR, z, CF, NS, ct.J, ct.Jdot_v, ct.MiJT, ct._lam_inv, W, self.out, self.rec)
+        # the record's arrays the kernel writes (J, Jdot v, D^-1 J^T, Lambda^-1): the controller points its
+        # CoreTerms at them after every call (a manual CoreTerms.update in between rebinds them)
+        self.record = (ct.J, ct.Jdot_v, ct.MiJT, ct._lam_inv)
+        tail: tuple[Any, ...] = (CS, CR, z, CF, NS, *self.record, W, self.out, self.rec)
         head: tuple[Any, ...] = (ct.M, ct.nle, pl.translation, pl.rotation)
         if lsmc:  # the Coriolis matrix (a live view, filled by computeCoriolisMatrix) and the [Dx; Cx] buffer
             DC = np.zeros((2 * m, m))
