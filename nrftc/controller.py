@@ -230,17 +230,8 @@ class Controller:
 
     def _compute_compiled(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> np.ndarray:
         """:meth:`compute` on the compiled path (:mod:`nrftc.kernels.control`): 4 Pinocchio calls, 1 kernel call."""
-        sq, sv, sm = self._shapes
-        F = _F64
         rot = self._rot
-        if not (
-            type(q) is np.ndarray and q.shape == sq and q.dtype is F
-            and type(v) is np.ndarray and v.shape == sv and v.dtype is F
-            and type(xd_dot) is np.ndarray and xd_dot.shape == sm and xd_dot.dtype is F
-            and type(xd_ddot) is np.ndarray and xd_ddot.shape == sm and xd_ddot.dtype is F
-            and ((type(xd) is pin.SE3) if rot else (type(xd) is np.ndarray and xd.shape == sm and xd.dtype is F))
-            and (f_ext is None or (type(f_ext) is np.ndarray and f_ext.shape == sm and f_ext.dtype is F))
-        ):  # fmt: skip
+        if not self._well_formed(q, v, xd, xd_dot, xd_ddot, f_ext):
             # convert (lists, other dtypes) or raise naming the argument; the kernel reads only this layout
             q, v, xd, xd_dot, xd_ddot, f_ext = self._converted(q, v, xd, xd_dot, xd_ddot, f_ext)
         k: Any = self.compiled
@@ -249,11 +240,13 @@ class Controller:
         _cat(model, data, q, v)  # D, C v + G, joint Jacobians, and the bias accelerations (zero joint acceleration)
         _ufp(model, data, fid)
         J6 = _gfj(model, data, fid, _LWA)
-        if k.lsmc:  # LSMC's Cx needs Jdot itself (computeAllTerms filled data.dJ) and the Coriolis matrix
-            a6 = _gfjtv(model, data, fid, _LWA)
+        # the kernel's Jdot argument: LSMC's Cx needs Jdot itself (6, nv) (computeAllTerms filled data.dJ) and the
+        # Coriolis matrix; the others need Jdot v (6,) (computeAllTerms left the bias accelerations)
+        if k.lsmc:
+            jdot = _gfjtv(model, data, fid, _LWA)
             _ccm(model, data, q, v)  # into data.C, a live view among the kernel's fixed arguments
         else:
-            a6 = _gfca(model, data, fid, _LWA).vector  # Jdot v (computeAllTerms left the bias accelerations)
+            jdot = _gfca(model, data, fid, _LWA).vector
         if rot:
             xp, xR = xd.translation, xd.rotation
         else:
@@ -267,11 +260,11 @@ class Controller:
         if not k.euclidean:
             k.ns[2] = pin.difference(model, q, self.null_space.posture)  # type: ignore[union-attr]
         try:
-            status = k.kernel(J6, a6, q, v, xp, xR, xd_dot, xd_ddot, f, *fixed)
+            status = k.kernel(J6, jdot, q, v, xp, xR, xd_dot, xd_ddot, f, *fixed)
         except TypeError:  # a read-only array (the compiled signature takes writable ones): run on copies
-            xp, xR, f = np.array(xp), np.array(xR), np.array(f)
-            status = k.kernel(J6, a6, np.array(q), np.array(v), xp, xR, np.array(xd_dot), np.array(xd_ddot), f, *fixed)
-        smin, eps, _status, axis, _fault = k.out.tolist()
+            args = (np.array(x) for x in (q, v, xp, xR, xd_dot, xd_ddot, f))
+            status = k.kernel(J6, jdot, *args, *fixed)
+        smin, eps, axis, _fault = k.out.tolist()
         ct.sigma_min, ct.eps = smin, eps
         ct.J, ct.Jdot_v, ct.MiJT, ct._lam_inv = k.record  # what the kernel wrote, whatever rebound them since
         ct._chol = ct._explicit = False
@@ -298,6 +291,20 @@ class Controller:
         what = "D(q)" if status == 3.0 else "J D^-1 J^T"
         raise TaskError(f"{what} is not positive definite (Cholesky failed)")
 
+    def _well_formed(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> bool:
+        """True if the arguments of :meth:`compute` are float64 arrays of the model's shapes (xd an SE3 for a
+        rotational task; f_ext may be None): the layout both paths read without converting."""
+        sq, sv, sm = self._shapes
+        F = _F64
+        return (
+            type(q) is np.ndarray and q.shape == sq and q.dtype is F
+            and type(v) is np.ndarray and v.shape == sv and v.dtype is F
+            and type(xd_dot) is np.ndarray and xd_dot.shape == sm and xd_dot.dtype is F
+            and type(xd_ddot) is np.ndarray and xd_ddot.shape == sm and xd_ddot.dtype is F
+            and ((type(xd) is pin.SE3) if self._rot else (type(xd) is np.ndarray and xd.shape == sm and xd.dtype is F))
+            and (f_ext is None or (type(f_ext) is np.ndarray and f_ext.shape == sm and f_ext.dtype is F))
+        )  # fmt: skip
+
     def _converted(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> tuple[Any, ...]:
         """The arguments of :meth:`compute` as float arrays of the model's shapes, or InputError naming one."""
         where, name = "Controller.compute", self.robot.name
@@ -317,18 +324,7 @@ class Controller:
 
     def _checked(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> tuple[Any, ...]:
         """The arguments of :meth:`compute`, checked (a fast path for float arrays of the right shapes)."""
-        sq, sv, sm = self._shapes
-        F = _F64
-        ok = (
-            type(q) is np.ndarray and q.shape == sq and q.dtype is F
-            and type(v) is np.ndarray and v.shape == sv and v.dtype is F
-            and type(xd_dot) is np.ndarray and xd_dot.shape == sm and xd_dot.dtype is F
-            and type(xd_ddot) is np.ndarray and xd_ddot.shape == sm and xd_ddot.dtype is F
-            and (
-                (type(xd) is pin.SE3) if self._rot else (type(xd) is np.ndarray and xd.shape == sm and xd.dtype is F)
-            )
-            and (f_ext is None or (type(f_ext) is np.ndarray and f_ext.shape == sm and f_ext.dtype is F))
-        )  # fmt: skip
+        ok = self._well_formed(q, v, xd, xd_dot, xd_ddot, f_ext)
         if ok:  # a sum is finite iff every entry is (an overflow to inf is re-checked below); tolist: cheapest
             vals = q.tolist() + v.tolist() + xd_dot.tolist() + xd_ddot.tolist()
             vals += (xd.translation.tolist() + xd.rotation.ravel().tolist()) if self._rot else xd.tolist()

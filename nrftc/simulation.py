@@ -197,6 +197,20 @@ class Plant:
         self._tau = tau
         return step(self._acc, self._integrate, t, q, v, dt)
 
+    def compiled_step(self, dt: float, integrator: str) -> Callable[..., float] | None:
+        """The compiled plant step (:func:`nrftc.kernels.plant.make_rk4`) for step length dt [s], or None.
+
+        None when the kernels are off, for another integrator than RK4, a plant the kernels do not cover, or a
+        plant whose :meth:`step` a caller replaced (on the instance or in a subclass): then :meth:`step` runs.
+        """
+        from .kernels import jit_enabled
+
+        if not jit_enabled() or "step" in vars(self) or type(self).step is not Plant.step:
+            return None
+        from .kernels.plant import make_rk4  # (imports numba: only when the kernels are on)
+
+        return make_rk4(self, dt, integrator)
+
     def _acc(self, ts: float, qs: np.ndarray, vs: np.ndarray) -> np.ndarray:
         """ABA at (ts, qs, vs) (nv,) for the torque of the current step plus :meth:`external_torque`."""
         ext = self.external_torque(ts, qs, vs)
@@ -370,14 +384,7 @@ def simulate(
     controller.reset()
     Bq[0], Bv[0] = q0, v0
     # the plant step: the compiled RK4 where it applies, else Plant.step (also when a caller replaced it)
-    advance = None
-    if integ == "rk4" and "step" not in vars(plant) and type(plant).step is Plant.step:
-        from .kernels import jit_enabled
-
-        if jit_enabled():
-            from .kernels.plant import make_rk4
-
-            advance = make_rk4(plant, dt)
+    advance = plant.compiled_step(dt, integ)
     step = plant.step
     q_sub, v_sub = np.zeros(nq), np.zeros(nv)  # the state between substeps
     # the realistic plant (nrftc.plant): each block below is skipped entirely when its part is off

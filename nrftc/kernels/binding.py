@@ -37,7 +37,7 @@ class CompiledStep:
         kernel: the compiled function.
         fixed_f / fixed_nof: the fixed arguments (a tuple) for a call with / without a sensed force
             (they differ in the "has a force" flag only).
-        out: ``[sigma_min, eps, status, axis, fault]`` (5,), written by each call.
+        out: ``[sigma_min, eps, fault axis, fault code]`` (4,), written by each call (the status is returned).
         tau: the torque (nv,), written by each call (the controller returns a copy).
         record: the CoreTerms arrays the kernel writes: ``(J, Jdot_v, MiJT, Lambda^-1)``.
         rec: ``[e, edot, s, Fx]`` (4, m), written by each call (the controller's ``last`` views its rows).
@@ -90,7 +90,7 @@ class CompiledStep:
             if self.euclidean:
                 self.ns[2] = ns.posture
         NS = self.ns if self.ns is not None else np.zeros((3, nv))
-        self.out = np.zeros(5)
+        self.out = np.zeros(4)
         self.tau = np.zeros(nv)
         self.rec = np.zeros((4, m))
         W = np.zeros((nv, nv + 2 * m))

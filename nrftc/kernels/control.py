@@ -20,8 +20,8 @@ The arithmetic is the plain-Python path's, in the same order, except the linear 
 Cholesky solves and sums instead of Eigen's and BLAS's): the torque agrees with the plain-Python path to
 rounding (``tests/test_kernels.py`` bounds it).
 
-Status codes written to ``out[2]``: 0 done; 1 a non-finite input (nothing was written); 2 the surface
-reported a fault on axis ``out[3]`` with code ``out[4]`` (nothing of the robust state changed); 3 / 4 the
+Status codes, the kernels' return value: 0 done; 1 a non-finite input (nothing was written); 2 the surface
+reported a fault on axis ``out[2]`` with code ``out[3]`` (nothing of the robust state changed); 3 / 4 the
 Cholesky factorization of D / of ``Lambda^-1`` failed.
 """
 
@@ -254,12 +254,10 @@ def _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
 
 
 @njit(cache=True)
-def _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec, out):
-    """A step's start: False (status 1 in out) if an input is not finite; else the task rows of J6 into J
-    (m, nv), and e (``[p - p_d, log3(R R_d^T)]`` rows) and ``edot = J v - xd_dot`` into rec's rows 0 and 1."""
-    out[2] = 0.0
+def _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec):
+    """A step's start: False if an input is not finite (status 1); else the task rows of J6 into J (m, nv),
+    and e (``[p - p_d, log3(R R_d^T)]`` rows) and ``edot = J v - xd_dot`` into rec's rows 0 and 1."""
     if not _inputs_finite(I, q, v, xp, xR, xd_dot, xd_ddot, f):
-        out[2] = 1.0
         return False
     m = I[I_M]
     nv = I[I_NV]
@@ -403,7 +401,7 @@ def control_step(
         CS: the surface's constants (m, k); CR: the robust term's (m, k); z: the robust state (m,), advanced;
         CF: ``[a_f, b_f]`` (2, m) of ``Ff = a_f + b_f f``; NS: ``[kp, kd, posture or q_posture - q]`` (3, nv);
         J, jdv, X, A: the record's J (m, nv), ``Jdot v`` (m,), ``D^-1 J^T`` (nv, m), ``Lambda^-1`` (m, m),
-            written; W: scratch (nv, nv + 2 m); out: ``[sigma_min, eps, status, axis, fault]``, written;
+            written; W: scratch (nv, nv + 2 m); out: ``[sigma_min, eps, fault axis, fault code]``, written;
         rec: ``[e, edot, s, Fx]`` (4, m), written (Fx includes Ff); tau: the torque (nv,), written.
 
     Writing into tau instead of returning a new array saves numba's boxing of a fresh array (about
@@ -411,7 +409,7 @@ def control_step(
     """
     m = I[I_M]
     nv = I[I_NV]
-    if not _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec, out):
+    if not _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec):
         return 1.0
     e = rec[0]
     ed = rec[1]
@@ -421,16 +419,14 @@ def control_step(
         jdv[i] = a6[I[I_ROWS + i]]
     status = _factor(I, P, M, J, X, A, W, out)
     if status != 0.0:
-        out[2] = status
         return status
     a_eq = np.empty(m)
     g = np.empty(m)
     for i in range(m):  # the surface first: a fault leaves the robust state untouched
         si, ai, gi, fault = _surface(I[I_SURFACE], e[i], ed[i], CS[i])
         if fault != 0.0:
-            out[2] = 2.0
-            out[3] = i
-            out[4] = fault
+            out[2] = i
+            out[3] = fault
             return 2.0
         s[i] = si
         a_eq[i] = ai
@@ -465,7 +461,7 @@ def lsmc_step(
     """
     m = I[I_M]
     nv = I[I_NV]
-    if not _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec, out):
+    if not _begin(I, J6, q, v, p, R, xp, xR, xd_dot, xd_ddot, f, J, rec):
         return 1.0
     e = rec[0]
     ed = rec[1]
@@ -479,7 +475,6 @@ def lsmc_step(
         jdv[i] = acc
     status = _factor(I, P, M, J, X, A, W, out)
     if status != 0.0:
-        out[2] = status
         return status
     Lc = W[:m, nv + m : nv + 2 * m]
     Dx = DC[:m]

@@ -148,8 +148,12 @@ def rk4_force(  # pragma: no cover
 Advance = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], float]
 
 
-def make_rk4(plant: Any, dt: float) -> Advance | None:
+def make_rk4(plant: Any, dt: float, integrator: str = "rk4") -> Advance | None:
     """The compiled RK4 step of ``plant`` (a :class:`~nrftc.simulation.Plant`) for step length dt [s], or None.
+
+    ``integrator`` is the run's (:data:`~nrftc.integrators.INTEGRATORS`): anything but ``"rk4"`` gives None.
+    Call it through :meth:`~nrftc.simulation.Plant.compiled_step`, which also declines a plant whose ``step``
+    a caller replaced.
 
     None where the kernels do not apply (see the module docstring): the caller then uses
     ``plant.step``. The disturbance runs in the kernel when it is exactly the paper's
@@ -160,7 +164,8 @@ def make_rk4(plant: Any, dt: float) -> Advance | None:
     """
     from ..disturbances.paper import PaperDisturbance
     from ..integrators import is_euclidean
-
+    if integrator != "rk4":
+        return None
     model = plant.model
     hf = plant.human_force
     if not is_euclidean(model) or plant.joint_torque is not None:
