@@ -56,7 +56,7 @@ def metric_diffs(old: Path, new: Path) -> list[tuple[str, str, float, float, flo
             vb = mb.get(key)
             if key == "wall_time" or isinstance(va, bool):
                 continue
-            xa, xb = _numbers(va), _numbers(vb)
+            xa, xb = as_numbers(va), as_numbers(vb)
             if xa is None or xb is None or len(xa) != len(xb) or not xa:
                 continue
             d = max(abs(p - q) for p, q in zip(xa, xb))
@@ -67,11 +67,11 @@ def metric_diffs(old: Path, new: Path) -> list[tuple[str, str, float, float, flo
     return out
 
 
-def _numbers(value: object) -> list[float] | None:
+def as_numbers(value: object) -> list[float] | None:
     """A number or a flat list of numbers as a list of floats, else None."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return [float(value)]
-    if isinstance(value, list) and value and all(_numbers(x) is not None for x in value if not isinstance(x, list)):
+    if isinstance(value, list) and value and all(as_numbers(x) is not None for x in value if not isinstance(x, list)):
         if all(isinstance(x, (int, float)) for x in value):
             return [float(x) for x in value]
     return None

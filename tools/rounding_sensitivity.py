@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from compare_runs import _numbers  # noqa: E402
+from compare_runs import as_numbers  # noqa: E402
 
 from nrftc.config import load_experiment  # noqa: E402
 from nrftc.experiment import run_controller  # noqa: E402
@@ -84,7 +84,7 @@ def main() -> int:
         print(f"{name:<8} arrays, max |diff| / max |base|: {shown}")
         md = []
         for key, va in ma.items():
-            xa, xb = _numbers(va), _numbers(mb.get(key))
+            xa, xb = as_numbers(va), as_numbers(mb.get(key))
             if key == "wall_time" or xa is None or xb is None or len(xa) != len(xb):
                 continue
             d = max(abs(p - q) for p, q in zip(xa, xb))
