@@ -69,11 +69,9 @@ def metric_diffs(old: Path, new: Path) -> list[tuple[str, str, float, float, flo
 
 def as_numbers(value: object) -> list[float] | None:
     """A number or a flat list of numbers as a list of floats, else None."""
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return [float(value)]
-    if isinstance(value, list) and value and all(as_numbers(x) is not None for x in value if not isinstance(x, list)):
-        if all(isinstance(x, (int, float)) for x in value):
-            return [float(x) for x in value]
+    items = value if isinstance(value, list) else [value]
+    if items and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in items):
+        return [float(x) for x in items]
     return None
 
 
