@@ -117,7 +117,7 @@ def _cmd_run(args) -> int:
         source = args.config
         overrides = _lock_override(locks) + list(args.set)
         exp = load_experiment(args.config, overrides)
-        _say_auto_locked(exp, echo)
+        _say_chain(exp, echo)
     for w in preflight_warnings(exp):
         echo(f"warning: {w}")
     if args.scorecard:
@@ -153,12 +153,13 @@ def _lock_override(locks: list[str] | None) -> list[str]:
     return [] if locks is None else [f"robot.locked_joints={json.dumps(locks)}"]
 
 
-def _say_auto_locked(exp, echo) -> None:
-    if exp.robot.auto_locked:
-        echo(
-            f"locked by default: {', '.join(exp.robot.auto_locked)} (gripper, finger, jaw or mimic joints of the URDF; "
-            "`--lock none` keeps them)"
-        )
+def _say_chain(exp, echo) -> None:
+    """For a robot tree: the chain the run controls and what is locked off it (one line each)."""
+    from .defaults import chain_notes
+
+    if exp.robot.off_chain or exp.robot.inertia_findings:
+        for line in chain_notes(exp.robot._loaded):
+            echo(line)
 
 
 def _cmd_check(args) -> int:
@@ -176,7 +177,7 @@ def _cmd_check(args) -> int:
         f"({len(exp.controller_specs)} controllers: {', '.join(n for n, _ in exp.controller_specs)}), "
         "trajectory reachable"
     )
-    _say_auto_locked(exp, lambda m: print(f"  {m}"))
+    _say_chain(exp, lambda m: print(f"  {m}"))
     for line in lines:
         print(f"  {line}")
     return EXIT_OK

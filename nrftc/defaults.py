@@ -3,10 +3,10 @@
 Choices (each reported to the user, in joint names and degrees, by :func:`default_config`'s notes;
 the thresholds are the constants of :mod:`nrftc.sizing`):
 
-* locked joints: a shipped robot's own list; for a URDF file, its mimic joints and the joints whose
-  names say finger/gripper/jaw (``locked_joints=[]``, ``--lock none``, keeps them);
-* end-effector frame: the shipped robot's default, else the tip of the kinematic chain after
-  locking (:func:`tip_frame`: it stops where the chain branches into a gripper's fingers);
+* the controlled chain (:mod:`nrftc.chain`): from the root (or ``--base LINK``) to the end-effector
+  frame: the shipped robot's default, else a tool frame at the end of the longest arm (then a hand,
+  a foot, a tip, the end of the deepest chain); every joint off it locked at the SRDF's reference
+  posture where the file has one, else neutral; a shipped robot's fingers locked too;
 * task: ``position`` for arms with 3+ joints, else the two translational axes the arm moves best
   along (or, when the frame sits on the last joint's axis, one translational axis and that
   joint's rotation);
@@ -56,44 +56,6 @@ from .task_dynamics import sigma_min_of
 
 NULL_SPACE_KP = 100.0
 """Null-space posture stiffness of the defaults [1/s^2] (natural frequency 10 rad/s, above the circle's pi)."""
-
-
-def tip_frame(model: pin.Model, stop_at: tuple[str, ...] | list[str] = ()) -> str:
-    """The tip of the kinematic chain: where an end effector goes.
-
-    From the deepest movable joint (most joints between it and the root; ties: the last defined),
-    follow the frames attached to it while the chain does not branch, and return the last link
-    (body or operational frame) before a branch or the end. A gripper's fingers branch, so the tip
-    is the gripper's base, never a finger or motor link. Frames named in ``stop_at`` (locked
-    joints) end the walk.
-
-    Args:
-        model: the (reduced) model.
-        stop_at: frame names not to walk into.
-    """
-    depth = [0] * model.njoints
-    for j in range(1, model.njoints):
-        depth[j] = depth[model.parents[j]] + 1
-    jt = max(range(model.njoints), key=lambda j: (depth[j], j))
-    children: dict[int, list[int]] = {}
-    start = None
-    for i, f in enumerate(model.frames):
-        if i and f.parentFrame != i:
-            children.setdefault(f.parentFrame, []).append(i)
-        if start is None and f.parentJoint == jt and f.type == pin.FrameType.JOINT:
-            start = i
-    if start is None:
-        return model.frames[-1].name
-    cur, best = start, None
-    kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
-    while True:
-        kids = [c for c in children.get(cur, []) if model.frames[c].name not in stop_at]
-        if len(kids) != 1:
-            break
-        cur = kids[0]
-        if model.frames[cur].type in kinds:
-            best = cur
-    return model.frames[best if best is not None else cur].name
 
 
 PAPER_LENGTHS = (0.5, 0.5)  # [m], urdf/two_link_planar.urdf (urdf/README.md)
@@ -187,6 +149,45 @@ def _choose_task(robot: Robot) -> list[str]:
     return [names[c[0]], names[c[1]]]
 
 
+def chain_notes(loaded) -> list[str]:
+    """The loader's choices in user terms: the chain, its tip and the candidates, the locks, the inertias.
+
+    Args:
+        loaded: a :class:`~nrftc.urdf_loader.LoadedModel`.
+    """
+    chain = loaded.chain
+    notes = []
+    how = {
+        "named": "as given",
+        "shipped": "the shipped default",
+        "chain end": "the end of the deepest chain: no tool, hand, foot or tip frame on a chain of 2+ joints",
+    }.get(chain.tip_kind, f"a {chain.tip_kind} frame at the end of the longest such chain")
+    notes.append(f"end-effector frame: {chain.tip} ({how})")
+    notes.append(
+        f"chain: {chain.base} -> {chain.tip}, {len(loaded.model.names) - 1} controlled joints: "
+        + ", ".join(loaded.model.names[1:])
+    )
+    if len(chain.candidates) > 1:
+        shown = ", ".join(f"{c.frame} ({c.kind}, {len(c.joints)} joints)" for c in chain.candidates[:6])
+        more = f" and {len(chain.candidates) - 6} more" if len(chain.candidates) > 6 else ""
+        notes.append(f"tip candidates: {shown}{more} (`--ee-frame FRAME` picks another, `nrftc inspect` lists all)")
+    if loaded.off_chain:
+        names = list(loaded.off_chain)
+        listed = ", ".join(names) if len(names) <= 8 else ", ".join(names[:8]) + f" and {len(names) - 8} more"
+        notes.append(f"locked off the chain: {len(names)} joints at {loaded.posture}: {listed}")
+    on = [n for n in loaded.locked if n not in loaded.off_chain]
+    if on:
+        notes.append(f"locked on the chain: {', '.join(on)}")
+    notes += [f.describe() for f in loaded.inertia if f.on_chain]
+    off = [f for f in loaded.inertia if not f.on_chain]
+    if off:
+        notes.append(
+            f"inertia: {len(off)} link(s) off the chain have non-physical inertias (they do not move; left as they "
+            f"are): {', '.join(f.link for f in off[:6])}" + (" ..." if len(off) > 6 else "")
+        )
+    return notes
+
+
 def run_name(robot_name: str) -> str:
     """The default experiment's name for a robot: ``<robot>-default``, with every character a run folder's name
     may not hold (see ``config.sections``: letters, digits, ``_ . -``, from a letter or digit, at most 64)
@@ -200,14 +201,25 @@ def default_config(
     ee_frame: str | None = None,
     task: Any = None,
     locked_joints: list[str] | None = None,
+    *,
+    base: str | None = None,
+    posture: str | dict[str, float] | None = None,
+    srdf: str | None = None,
+    inertia: str = "repair",
+    package_dirs: list[str] | None = None,
 ) -> tuple[dict, list[str]]:
     """Build the default experiment config for an arm, and the list of choices made (one line each).
 
     Args:
-        urdf: a URDF path or a shipped robot name.
-        ee_frame: end-effector frame (default: see the module docstring).
+        urdf: a URDF, xacro or MJCF path, or a shipped robot name.
+        ee_frame: end-effector frame, the tip of the controlled chain (default: see :mod:`nrftc.chain`).
         task: task spec (default: see the module docstring).
-        locked_joints: joints to lock (``[]``: none); default: the loader's rule (see the module docstring).
+        locked_joints: joints of the chain to lock too (``[]``: none); default: a shipped robot's list.
+        base: the chain's base link (default: the root).
+        posture: the locked joints' posture (an SRDF posture name or joint -> position [rad or m]).
+        srdf: an SRDF file (default: one beside the robot file).
+        inertia: ``repair``, ``strict`` or ``as_is`` for non-physical link inertias on the chain.
+        package_dirs: folders for ``package://`` URIs.
 
     Returns:
         ``(config, notes)``: a config dict for :func:`~nrftc.config.build_experiment` and the choices in
@@ -216,22 +228,20 @@ def default_config(
     from .urdf_loader import load_models
 
     notes: list[str] = []
-    loaded = load_models(urdf, locked_joints=locked_joints)
-    if loaded.auto_locked:
-        notes.append(
-            f"locked by default: {', '.join(loaded.auto_locked)} (gripper, finger, jaw or mimic joints of the URDF; "
-            "`--lock none` keeps them, `--lock NAME,...` picks others)"
-        )
-    elif loaded.locked:
-        notes.append(f"locked joints: {', '.join(loaded.locked)}")
-    locks = list(loaded.locked)
-    if ee_frame is None:
-        if loaded.shipped is not None:
-            ee_frame = loaded.shipped.ee_frame
-            notes.append(f"end-effector frame: {ee_frame} (the shipped default)")
-        else:
-            ee_frame = tip_frame(loaded.model, stop_at=locks)
-            notes.append(f"end-effector frame: {ee_frame} (the tip of the kinematic chain after locking)")
+    loaded = load_models(
+        urdf,
+        locked_joints=locked_joints,
+        package_dirs=package_dirs,
+        base=base,
+        tip=ee_frame,
+        posture=posture,
+        srdf=srdf,
+        inertia=inertia,
+    )
+    notes += chain_notes(loaded)
+    assert loaded.chain is not None
+    ee_frame = loaded.chain.tip
+    locks = [n for n in loaded.locked if n not in loaded.off_chain]
     probe = Robot(loaded, ee_frame, ["x"])  # one load: the URDF's meshes are read once
     ee_frame = probe.ee_frame
     if task is None:
@@ -263,7 +273,7 @@ def default_config(
     m = robot.task.m
     lin_idx = [i for i, a in enumerate(robot.task.axes) if not a.startswith("r")]
     f_axes = lin_idx[:2]
-    mass = sum(inert.mass for inert in robot.model.inertias)
+    mass = sum(inert.mass for inert in robot.model.inertias[1:])  # the moving bodies (0: base and locked ones)
     famp = float(f"{min(5.5, 0.1 * mass * 9.81, force_cap(robot, q0, f_axes)):.4g}")
     reach = float(np.linalg.norm(p0.translation)) or 0.5
     radius0 = min(0.05, 0.1 * reach)
@@ -304,7 +314,7 @@ def default_config(
         notes.append(f"warning: even the radius {radius:g} m circle is a stretch: {path.problem}")
     config: dict[str, Any] = {
         "name": run_name(robot.name),
-        "robot": {"urdf": str(urdf), "ee_frame": ee_frame, "task": task},
+        "robot": {"urdf": str(urdf), "ee_frame": ee_frame, "task": task, "inertia": inertia},
         "trajectory": {
             "type": "circle",
             "centre": p0.translation.tolist(),
@@ -338,6 +348,14 @@ def default_config(
     }
     if loaded.shipped is None or locked_joints is not None:
         config["robot"]["locked_joints"] = locks
+    if base is not None:
+        config["robot"]["chain"] = {"base": base}
+    if posture is not None:
+        config["robot"]["posture"] = posture
+    if srdf is not None:
+        config["robot"]["srdf"] = str(srdf)
+    if package_dirs:
+        config["robot"]["package_dirs"] = [str(d) for d in package_dirs]
     if robot.task.rotational:
         config["trajectory"]["orientation"] = {"type": "constant"}
     if robot.is_redundant:

@@ -70,14 +70,21 @@ class RobotNotFound(NrftcError, FileNotFoundError):
 
 
 class FrameNotFound(NrftcError, KeyError):
-    """An end-effector frame name that the model does not have."""
+    """A frame name (end effector, chain tip or base link) that the model does not have.
 
-    def __init__(self, name: str, frames: Sequence[str], source: str = ""):
+    Attributes:
+        name: the name asked for.
+        frames: the frames it could have been.
+        what: what the frame was for (``frame``, ``tip frame``, ``base link``).
+    """
+
+    def __init__(self, name: str, frames: Sequence[str], source: str = "", what: str = "frame"):
         self.name = str(name)
         self.frames = list(frames)
+        self.what = what
         where = f"{source}: " if source else ""
         self.message = (
-            f"{where}unknown frame {self.name!r}{_suggest(self.name, self.frames)}; frames: {', '.join(self.frames)}"
+            f"{where}unknown {what} {self.name!r}{_suggest(self.name, self.frames)}; frames: {', '.join(self.frames)}"
         )
         super().__init__(self.message)
 

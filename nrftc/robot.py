@@ -94,8 +94,11 @@ class Robot:
         q_lower, q_upper: joint position limits (nq,) [rad or m] (+-inf where none).
         effort_limit: joint torque limits (nv,) [N m or N] (inf where none).
         velocity_limit: joint velocity limits (nv,) [rad/s or m/s] (inf where none).
-        auto_locked: joints locked by the loader's default rule (a URDF path's gripper and mimic joints).
-        locked: locked joints and their positions.
+        locked: every locked joint and its position [rad or m].
+        chain: the controlled chain (:class:`nrftc.chain.Chain`: base link, tip frame, joints, candidates).
+        off_chain: the joints locked because they are off the chain (or above its base).
+        posture: where the locked joints' positions come from, in words.
+        inertia_findings: the link inertias found non-physical (:class:`nrftc.inertia.Finding`).
         missing_meshes: visual meshes that were not found.
     """
 
@@ -140,7 +143,10 @@ class Robot:
         self.effort_limit = np.where(eff > 0, eff, np.inf)
         vel = self.model.velocityLimit.copy()
         self.velocity_limit = np.where(vel > 0, vel, np.inf)
-        self.auto_locked = tuple(loaded.auto_locked)
+        self.chain = loaded.chain
+        self.off_chain = tuple(loaded.off_chain)
+        self.posture = loaded.posture
+        self.inertia_findings = list(loaded.inertia)
 
     # ------------------------------------------------------------------ basics
     @property
@@ -318,12 +324,17 @@ def load_robot(
     *,
     sigma_threshold: float = _td.SIGMA_THRESHOLD,
     damping: float = _td.DAMPING,
+    base: str | None = None,
+    posture: str | dict[str, float] | None = None,
+    srdf: str | os.PathLike | None = None,
+    inertia: str = "repair",
 ) -> Robot:
-    """Load an arm from a URDF file or a robot shipped by example-robot-data.
+    """Load an arm (one chain of any robot tree) from a URDF, xacro or MJCF file or a shipped robot.
 
     Args:
         urdf: a file path, or a shipped robot name (``nrftc list`` shows them: ``ur5``, ``panda``...).
-        ee_frame: end-effector frame; a shipped robot's default if omitted.
+        ee_frame: end-effector frame, the tip of the controlled chain; a shipped robot's default, else
+            chosen by the rule of :mod:`nrftc.chain` (a tool frame at the end of the longest arm).
         task: ``"xy"``, ``"position"``, ``"pose"`` or a list of axes (see :mod:`nrftc.task_dynamics`).
         gravity: gravity vector (3,) [m/s^2]; Pinocchio's (0, 0, -9.81) if omitted.
         locked_joints: joints to lock (names, or name -> position); a shipped robot's default
@@ -331,14 +342,23 @@ def load_robot(
         package_dirs: extra folders for ``package://`` mesh URIs.
         sigma_threshold: smallest singular value of J below which the task inverse is damped.
         damping: relative damping at the singularity (dimensionless).
+        base: the controlled chain's base link (default: the root); the joints above it are locked.
+        posture: the locked joints' positions: an SRDF posture name or joint -> position [rad or m].
+        srdf: an SRDF file (default: one beside the robot file).
+        inertia: what to do with a non-physical link inertia on the chain: ``repair``, ``strict``, ``as_is``.
 
     Raises:
         URDFError, RobotNotFound, FrameNotFound, JointNotFound, TaskError: bad input, one line each.
     """
-    loaded = load_models(urdf, locked_joints=locked_joints, package_dirs=list(package_dirs) if package_dirs else None)
-    if ee_frame is None:
-        if loaded.shipped is None:
-            frames = [f.name for f in loaded.model.frames][1:]
-            raise FrameNotFound("<none given>", frames, source=str(loaded.path))
-        ee_frame = loaded.shipped.ee_frame
-    return Robot(loaded, ee_frame, task, gravity, sigma_threshold=sigma_threshold, damping=damping)
+    loaded = load_models(
+        urdf,
+        locked_joints=locked_joints,
+        package_dirs=list(package_dirs) if package_dirs else None,
+        base=base,
+        tip=ee_frame,
+        posture=posture,
+        srdf=srdf,
+        inertia=inertia,
+    )
+    assert loaded.chain is not None
+    return Robot(loaded, loaded.chain.tip, task, gravity, sigma_threshold=sigma_threshold, damping=damping)

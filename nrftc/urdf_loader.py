@@ -1,26 +1,24 @@
-"""Turn a URDF file (or the name of a robot shipped by example-robot-data) into Pinocchio models.
+"""Turn a robot description (URDF, xacro, MJCF, or a robot shipped by example-robot-data) into Pinocchio models.
 
-Neither yourdfpy nor Pinocchio guards against bad URDFs (yourdfpy's parser
-recovers from malformed XML, Pinocchio accepts negative masses and turns a
-``floating`` joint into a free-flyer), so this module validates for itself,
-before Pinocchio sees the file:
+The controlled arm is one chain of the file's tree (:mod:`nrftc.chain`): the moving joints from a base
+link to a tip frame. Every other joint is locked (Pinocchio's reduced model) at a posture: the one the
+user names, else the SRDF's reference posture where the file has an SRDF, else neutral.
 
-* the file exists and is well-formed XML, without any DOCTYPE/ENTITY
-  declaration (refused, never expanded: no entity-expansion bombs);
-* a ``<robot>`` with at least one movable joint, all joints of a known type,
-  none ``floating`` or ``planar`` (this toolkit is for fixed-base arms), every
-  joint's parent and child link defined, one tree with one root;
-* physical inertia on every link: finite mass >= 0 (a mass of exactly 0 is
-  accepted only with an all-zero inertia: the massless frame links such as
-  ``tool0`` that shipped URDFs use), a symmetric positive semi-definite
-  inertia tensor whose principal moments obey the triangle inequality;
-* yourdfpy's own validation;
-* visual meshes resolved (``package://`` through ``package_dirs``, relative
-  paths against the URDF's folder); a missing mesh is a warning and that
-  visual is dropped, never a crash.
+Pinocchio does not guard against bad files, so this module checks for itself, but never more strictly
+than Pinocchio about the file's structure (where Pinocchio builds the model, nrftc runs):
 
-The result is a :class:`LoadedModel`: the ``pin.Model`` (joints locked if
-asked) and the visual ``pin.GeometryModel``.
+* the file exists, is at most 16 MiB of well-formed XML without any DOCTYPE/ENTITY declaration
+  (refused, never expanded: no entity-expansion bombs), with a ``<robot>`` (or MJCF ``<mujoco>``) root;
+* every joint of a known type, its parent and child links defined, one tree with one root, no zero axis;
+* inertias judged where they matter (:mod:`nrftc.inertia`): a link whose inertia enters the chain's
+  dynamics is repaired (``robot.inertia: repair``, the default), refused (``strict``) or kept
+  (``as_is``); the others are noted, never refused;
+* the chain's joint-space inertia matrix positive definite (a moving joint that carries no mass is named);
+* visual meshes resolved (``package://`` through ``package_dirs``, relative paths against the file's
+  folder); a missing mesh is a warning and that visual is dropped, never a crash.
+
+The result is a :class:`LoadedModel`: the reduced ``pin.Model``, its visual ``pin.GeometryModel``, and
+what was chosen (the chain, the locks and their posture, the inertia findings) for the user's notes.
 """
 
 from __future__ import annotations
@@ -31,14 +29,17 @@ import re
 import stat
 import warnings
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from .chain import Chain, select_chain
+from .description import MAX_BYTES, SRDF, expand_xacro, file_format, find_srdf, read_srdf, refuse_entities
 from .exceptions import JointNotFound, RobotNotFound, URDFError
+from .inertia import MODES, Finding, judge, repair
 from .meshes import MeshWarning, drop_meshes, first_message, resolve_visual_meshes, unreadable_meshes
 
 
@@ -116,7 +117,6 @@ SHIPPED_ROBOTS: dict[str, ShippedRobot] = {
 }
 
 _JOINT_TYPES = {"revolute", "continuous", "prismatic", "fixed", "floating", "planar"}
-_INERTIA_TOL = 1e-9
 
 
 @lru_cache(maxsize=1)
@@ -173,7 +173,7 @@ def resolve_urdf(urdf: str | os.PathLike) -> tuple[Path, ShippedRobot | None]:
         if not f.is_file():
             raise URDFError(name, f"example-robot-data has no file {entry.urdf}")
         return f, entry
-    if p.suffix.lower() in (".urdf", ".xml") or os.sep in name or p.exists():
+    if p.suffix.lower() in (".urdf", ".xml", ".xacro", ".mjcf", ".srdf") or os.sep in name or p.exists():
         if p.is_dir():
             raise URDFError(name, "is a folder, not a URDF file")
         if p.exists():
@@ -182,25 +182,28 @@ def resolve_urdf(urdf: str | os.PathLike) -> tuple[Path, ShippedRobot | None]:
     raise RobotNotFound(name, sorted(SHIPPED_ROBOTS))
 
 
-MAX_URDF_BYTES = 16 << 20
-"""Largest URDF file read [bytes] (16 MiB; the shipped ones are under 100 KiB)."""
+MAX_URDF_BYTES = MAX_BYTES
+"""Largest robot description file read [bytes] (16 MiB; the shipped ones are under 100 KiB)."""
 
 
-def _read_xml(path: Path) -> ET.Element:
-    try:
-        st = path.stat()
-        if not stat.S_ISREG(st.st_mode):
-            raise URDFError(path, "not a regular file: a URDF must be a regular file")
-        if st.st_size > MAX_URDF_BYTES:
-            raise URDFError(path, f"{st.st_size} bytes: larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have")
-        with path.open("rb") as fh:
-            raw = fh.read(MAX_URDF_BYTES + 1)
-    except OSError as err:
-        raise URDFError(path, f"cannot read file: {err.strerror}") from err
-    if len(raw) > MAX_URDF_BYTES:
-        raise URDFError(path, f"larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have")
-    if re.search(rb"<!(DOCTYPE|ENTITY)", raw, re.IGNORECASE):
-        raise URDFError(path, "XML DOCTYPE/ENTITY declarations are refused (entities are never expanded)")
+def _read_xml(path: Path, raw: bytes | None = None) -> ET.Element:
+    """Parse a URDF (from ``raw`` when given, e.g. expanded xacro), refusing entities and other roots."""
+    if raw is None:
+        try:
+            st = path.stat()
+            if not stat.S_ISREG(st.st_mode):
+                raise URDFError(path, "not a regular file: a URDF must be a regular file")
+            if st.st_size > MAX_URDF_BYTES:
+                raise URDFError(
+                    path, f"{st.st_size} bytes: larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have"
+                )
+            with path.open("rb") as fh:
+                raw = fh.read(MAX_URDF_BYTES + 1)
+        except OSError as err:
+            raise URDFError(path, f"cannot read file: {err.strerror}") from err
+        if len(raw) > MAX_URDF_BYTES:
+            raise URDFError(path, f"larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have")
+    refuse_entities(path, raw)
     try:
         root = ET.fromstring(raw)
     except ET.ParseError as err:
@@ -221,25 +224,20 @@ def _floats(text: str | None, n: int, path: Path, what: str) -> list[float]:
 
 
 def _check_structure(root: ET.Element, path: Path) -> None:
+    """The structure checks (what Pinocchio's URDF parser also needs, with clearer messages)."""
     links = [link.get("name") for link in root.findall("link")]
     if not links:
         raise URDFError(path, "the URDF defines no <link>")
     if len(set(links)) != len(links):
         dup = sorted({str(n) for n in links if links.count(n) > 1})
         raise URDFError(path, f"duplicate link name(s): {', '.join(map(str, dup))}")
-    joints = root.findall("joint")
-    movable = 0
     children: dict[str, str | None] = {}
-    for j in joints:
+    for j in root.findall("joint"):
         name = j.get("name")
         jtype = j.get("type")
         if jtype not in _JOINT_TYPES:
-            raise URDFError(path, f"joint {name!r} has type {jtype!r}; valid: revolute, continuous, prismatic, fixed")
-        if jtype in ("floating", "planar"):
             raise URDFError(
-                path,
-                f"joint {name!r} is {jtype!r}: nrftc is for fixed-base arms "
-                "(use revolute, continuous, prismatic or fixed joints)",
+                path, f"joint {name!r} has type {jtype!r}; valid: {', '.join(sorted(_JOINT_TYPES))}"
             )
         parent = j.find("parent")
         child = j.find("child")
@@ -254,17 +252,11 @@ def _check_structure(root: ET.Element, path: Path) -> None:
         if cl in children:
             raise URDFError(path, f"link {cl!r} is the child of two joints ({children[cl]!r} and {name!r})")
         children[cl] = name
-        if jtype != "fixed":
-            movable += 1
-            axis = j.find("axis")
-            if axis is not None:
-                a = _floats(axis.get("xyz"), 3, path, f"joint {name!r} axis")
-                if np.linalg.norm(a) < 1e-12:
-                    raise URDFError(path, f"joint {name!r} has a zero axis")
-    if not joints:
-        raise URDFError(path, "the URDF has no joints: an arm needs at least one movable joint")
-    if movable == 0:
-        raise URDFError(path, "the URDF has only fixed joints: an arm needs at least one movable joint")
+        axis = j.find("axis")
+        if jtype in ("revolute", "continuous", "prismatic") and axis is not None:
+            a = _floats(axis.get("xyz"), 3, path, f"joint {name!r} axis")
+            if np.linalg.norm(a) < 1e-12:
+                raise URDFError(path, f"joint {name!r} has a zero axis")
     roots = [n for n in links if n not in children]
     if len(roots) != 1:
         raise URDFError(path, f"expected one root link, found {len(roots)}: {', '.join(map(str, roots))}")
@@ -291,9 +283,15 @@ def _inertia_tensor(inertia: ET.Element | None) -> np.ndarray:
     )
 
 
-def _check_inertia(root: ET.Element, path: Path) -> None:
+def _link_inertials(root: ET.Element, path: Path) -> dict[str, tuple[ET.Element, float, np.ndarray]]:
+    """Each link's ``<inertial>``: link -> (its <inertia> element, mass [kg], tensor (3, 3) [kg m^2]).
+
+    Raises:
+        URDFError: an ``<inertial>`` without ``<mass>``, or an entry that is not a number.
+    """
+    out = {}
     for link in root.findall("link"):
-        name = link.get("name")
+        name = str(link.get("name"))
         inertial = link.find("inertial")
         if inertial is None:
             continue
@@ -304,48 +302,39 @@ def _check_inertia(root: ET.Element, path: Path) -> None:
             m = float(mass_el.get("value", "nan"))
         except ValueError as err:
             raise URDFError(path, f"link {name!r}: mass {mass_el.get('value')!r} is not a number") from err
+        el = inertial.find("inertia")
         try:
-            tensor = _inertia_tensor(inertial.find("inertia"))
+            tensor = _inertia_tensor(el)
         except ValueError as err:
             raise URDFError(path, f"link {name!r}: inertia {err} is not a number") from err
-        if not math.isfinite(m) or not np.all(np.isfinite(tensor)):
-            raise URDFError(path, f"link {name!r}: mass and inertia must be finite numbers")
-        zero_inertia = not np.any(tensor)
-        if m < 0:
-            raise URDFError(path, f"link {name!r}: non-physical mass {m:g} kg (must be > 0)")
-        if m == 0 and not zero_inertia:
-            raise URDFError(path, f"link {name!r}: mass 0 kg with a non-zero inertia tensor (mass must be > 0)")
-        eig = np.linalg.eigvalsh(tensor)
-        scale = max(1.0, float(np.abs(eig).max()))
-        if eig[0] < -_INERTIA_TOL * scale:
-            raise URDFError(
-                path,
-                f"link {name!r}: inertia tensor is not positive definite "
-                f"(principal moments {', '.join(f'{e:.4g}' for e in eig)} kg m^2)",
-            )
-        if eig[0] + eig[1] < eig[2] - _INERTIA_TOL * scale:
-            raise URDFError(
-                path,
-                f"link {name!r}: inertia violates the triangle inequality "
-                f"(principal moments {eig[0]:.4g} + {eig[1]:.4g} < {eig[2]:.4g} kg m^2)",
-            )
+        if el is None:
+            el = ET.SubElement(inertial, "inertia")
+        out[name] = (el, m, tensor)
+    return out
 
 
 @dataclass
 class LoadedModel:
-    """What :func:`load_models` builds from a URDF.
+    """What :func:`load_models` builds from a robot description.
 
     Attributes:
-        model: the kinematic/dynamic ``pin.Model`` (locked joints removed).
+        model: the kinematic/dynamic ``pin.Model`` of the controlled chain (every other joint locked).
         visual_model: the visual ``pin.GeometryModel`` with absolute mesh paths.
-        path: the URDF file.
+        path: the description file.
         name: the robot's name (``<robot name=...>``, or the shipped name).
         shipped: the shipped-robot entry, if loaded by name.
         missing_meshes: mesh filenames that were not found (their visuals dropped).
-        locked: the locked joints and the positions they were locked at [rad or m].
-        xml: the validated URDF text given to Pinocchio (absolute mesh paths, no collisions).
-        auto_locked: the joints locked by :func:`default_locked_joints` (a file path given no
-            ``locked_joints``), in URDF order; empty otherwise.
+        locked: every locked joint and the position it was locked at [rad or m] (continuous joints: angle).
+        xml: the URDF text given to Pinocchio (absolute mesh paths, inertias as repaired; "" for MJCF).
+        chain: the controlled chain (base, tip, joints, tip candidates).
+        off_chain: the joints locked because they are off the chain (or above its base), in file order.
+        posture: where the locked joints' positions come from, in words (``neutral``,
+            ``SRDF posture 'half_sitting' (talos.srdf)``, ...).
+        srdf: the SRDF read, if any.
+        inertia: the inertia findings (:class:`nrftc.inertia.Finding`), on and off the chain.
+        format: the description format (``urdf``, ``xacro`` or ``mjcf``).
+        full_model: the model before locking (every joint of the file).
+        links: each link's own inertia in its link frame (see :func:`link_inertias`).
     """
 
     model: pin.Model
@@ -356,7 +345,14 @@ class LoadedModel:
     missing_meshes: list[str] = field(default_factory=list)
     locked: dict[str, float] = field(default_factory=dict)
     xml: str = ""
-    auto_locked: tuple[str, ...] = ()
+    chain: Chain | None = None
+    off_chain: tuple[str, ...] = ()
+    posture: str = "neutral"
+    srdf: SRDF | None = None
+    inertia: list[Finding] = field(default_factory=list)
+    format: str = "urdf"
+    full_model: pin.Model | None = None
+    links: dict[str, pin.Inertia] = field(default_factory=dict)
 
 
 def link_inertias(xml: str) -> dict[str, pin.Inertia]:
@@ -380,142 +376,324 @@ def link_inertias(xml: str) -> dict[str, pin.Inertia]:
         rpy = [float(x) for x in (origin.get("rpy", "0 0 0") if origin is not None else "0 0 0").split()]
         tensor = _inertia_tensor(inertial.find("inertia"))
         R = pin.rpy.rpyToMatrix(*rpy)
-        # inertia about the COM in the link frame: rotate the URDF's COM-frame tensor
-        out[name] = pin.Inertia(mass, np.array(xyz), R @ tensor @ R.T)
+        # inertia about the COM in the link frame: rotate the URDF's COM-frame tensor (set field by field:
+        # pin.Inertia's constructor refuses a non-physical tensor that `robot.inertia: as_is` keeps)
+        inert = pin.Inertia.Zero()
+        inert.mass, inert.lever, inert.inertia = mass, np.array(xyz), R @ tensor @ R.T
+        out[name] = inert
     return out
-
-
-def validate_urdf(urdf: str | os.PathLike) -> Path:
-    """Validate a URDF file without building the model (see the module docstring).
-
-    Returns:
-        The resolved file path.
-
-    Raises:
-        URDFError, RobotNotFound: the first fault found, naming the file.
-    """
-    path, _ = resolve_urdf(urdf)
-    root = _read_xml(path)
-    _check_structure(root, path)
-    _check_inertia(root, path)
-    return path
 
 
 def load_models(
     urdf: str | os.PathLike,
     locked_joints: dict[str, float] | list[str] | tuple[str, ...] | None = None,
     package_dirs: list[str | os.PathLike] | None = None,
+    *,
+    base: str | None = None,
+    tip: str | None = None,
+    posture: str | dict[str, float] | None = None,
+    srdf: str | os.PathLike | None = None,
+    inertia: str = "repair",
 ) -> LoadedModel:
-    """Validate a URDF and build its Pinocchio model and visual geometry.
+    """Read a robot description and build the Pinocchio model of its controlled chain.
 
     Args:
-        urdf: a file path, or the name of a shipped robot (:data:`SHIPPED_ROBOTS`).
-        locked_joints: joint names to lock at their neutral position, or a mapping
-            name -> position [rad or m]. ``None`` takes a shipped robot's default
-            (its fingers), or for a file path :func:`default_locked_joints` (mimic,
-            finger, gripper and jaw joints); an empty list locks nothing.
-        package_dirs: folders that ``package://`` URIs are resolved against, in
-            addition to example-robot-data's share folder.
+        urdf: a URDF, xacro or MJCF file path, or the name of a shipped robot (:data:`SHIPPED_ROBOTS`).
+        locked_joints: joints of the chain to lock too (names, or name -> position [rad or m]); ``None``
+            takes a shipped robot's default (its fingers). The joints off the chain are always locked.
+        package_dirs: folders that ``package://`` URIs are resolved against, besides example-robot-data's.
+        base: the chain's base link (default: the root link).
+        tip: the chain's tip frame, i.e. the end-effector frame (default: a shipped robot's, else
+            chosen by :mod:`nrftc.chain`'s rule).
+        posture: the locked joints' positions: an SRDF posture name, or joint -> position [rad or m]
+            (the rest from the SRDF's reference posture, else neutral).
+        srdf: the SRDF file (default: one found beside the robot file, see :mod:`nrftc.description`).
+        inertia: ``repair``, ``strict`` or ``as_is`` (:mod:`nrftc.inertia`).
 
     Returns:
         A :class:`LoadedModel`.
 
     Raises:
-        URDFError: the file is missing, malformed or non-physical (see module docstring).
+        URDFError: a missing, malformed or non-physical file, or no chain to control (one line each).
         RobotNotFound: not a file and not a shipped robot name.
-        JointNotFound: a joint to lock that the model does not have.
+        FrameNotFound, JointNotFound: a base, tip or joint that the model does not have.
     """
+    if inertia not in MODES:
+        raise URDFError(str(urdf), f"inertia mode {inertia!r}: valid: {', '.join(MODES)}")
     path, shipped = resolve_urdf(urdf)
-    root = _read_xml(path)
-    _check_structure(root, path)
-    _check_inertia(root, path)
-
+    fmt = file_format(path)
     dirs = [Path(d).expanduser().resolve() for d in (package_dirs or [])]
     share = example_robot_data_share()
     if share is not None:
         dirs.append(share)
     dirs.append(path.parent)
-    dropped = resolve_visual_meshes(root, path, dirs)
-    for fname, why in dropped:
-        warnings.warn(f"{path}: mesh {fname!r} {why}; its visual is left out", MeshWarning, stacklevel=2)
-    missing = [fname for fname, _ in dropped]
+    if fmt == "mjcf":
+        full, visual, links, missing = _load_mjcf(path)
+        root = None
+    else:
+        root = _read_xml(path, expand_xacro(path) if fmt == "xacro" else None)
+        _check_structure(root, path)
+        dropped = resolve_visual_meshes(root, path, dirs)
+        for fname, why in dropped:
+            warnings.warn(f"{path}: mesh {fname!r} {why}; its visual is left out", MeshWarning, stacklevel=2)
+        missing = [fname for fname, _ in dropped]
+        full = _build_model(ET.tostring(root, encoding="unicode"), path)
+        links = {}
+        visual = None
+    if full.nv == 0:
+        raise URDFError(path, "the file has no moving joint (only fixed joints, or none): nothing to control")
+    tip_kind = "named"
+    if tip is None and shipped is not None:
+        tip, tip_kind = shipped.ee_frame, "shipped"
+    chain = select_chain(full, base, tip, source=str(path), tip_kind=tip_kind)
 
-    _yourdfpy_validate(path)
+    srdf_info = read_srdf(Path(srdf).expanduser()) if srdf is not None else None
+    if srdf_info is None and (found := find_srdf(path)) is not None:
+        try:
+            srdf_info = read_srdf(found)
+        except URDFError as err:
+            warnings.warn(f"{found}: SRDF left out: {err.fault}", UserWarning, stacklevel=2)
+    if locked_joints is None:
+        locked_joints = list(shipped.locked_joints) if shipped else []
+    requested = _normalize_locked(locked_joints, full, path)
+    controlled = [n for n in chain.joints if n not in requested]
+    if not controlled:
+        raise URDFError(path, f"every joint of the chain to {chain.tip!r} is locked: nothing left to control")
+    off_chain = tuple(n for n in full.names[1:] if n not in chain.joints)
+    lock_names = list(off_chain) + [n for n in chain.joints if n in requested]
+    q_ref, posture_text = _posture(full, posture, srdf_info, requested, path)
 
-    xml = ET.tostring(root, encoding="unicode")
+    findings = _judge_inertias(full, root, links, set(controlled), inertia, path)
+    if root is not None:
+        xml = ET.tostring(root, encoding="unicode")
+        if any(f.action == "repaired" for f in findings):
+            full = _build_model(xml, path)
+        visual, missing = _visual(full, root, xml, path, missing)
+        links = link_inertias(xml)
+    else:
+        xml = ""
+    assert visual is not None
+    locked = {n: _locked_value(full, n, q_ref) for n in lock_names}
+    model, visual = _reduce(full, visual, lock_names, q_ref, root, path)
+    name = shipped.name if shipped else ((root.get("name") if root is not None else None) or path.stem)
+    _check_mass_matrix(model, path)
+    return LoadedModel(
+        model,
+        visual,
+        path,
+        name,
+        shipped,
+        missing,
+        locked,
+        xml,
+        chain,
+        off_chain,
+        posture_text,
+        srdf_info,
+        findings,
+        fmt,
+        full,
+        links,
+    )
+
+
+def _build_model(xml: str, path: Path) -> pin.Model:
     try:
-        model = pin.buildModelFromXML(xml)
+        return pin.buildModelFromXML(xml)
     except (RuntimeError, ValueError) as err:
         raise URDFError(path, f"Pinocchio could not build the model: {first_message(err)}") from err
+
+
+def _visual(
+    model: pin.Model, root: ET.Element, xml: str, path: Path, missing: list[str]
+) -> tuple[pin.GeometryModel, list[str]]:
+    """The visual geometry; a mesh the loader cannot read is dropped with a warning, as a missing one."""
     try:
-        visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+        return pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL), missing
     except (RuntimeError, ValueError) as err:
-        # a mesh the loader cannot read: find it, drop its visual with a warning, as for a missing mesh
         bad = unreadable_meshes(root)
         if not bad:
             raise URDFError(path, f"Pinocchio could not build the visual model: {first_message(err)}") from err
         for fname, why in drop_meshes(root, bad):
-            warnings.warn(f"{path}: mesh {fname!r} {why}; its visual is left out", MeshWarning, stacklevel=2)
-            missing.append(fname)
-        xml = ET.tostring(root, encoding="unicode")
+            warnings.warn(f"{path}: mesh {fname!r} {why}; its visual is left out", MeshWarning, stacklevel=3)
+            missing = [*missing, fname]
+        xml2 = ET.tostring(root, encoding="unicode")
         try:
-            visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+            return pin.buildGeomFromUrdfString(model, xml2, pin.GeometryType.VISUAL), missing
         except (RuntimeError, ValueError) as err2:
             raise URDFError(path, f"Pinocchio could not build the visual model: {first_message(err2)}") from err2
 
-    auto: tuple[str, ...] = ()
-    if locked_joints is None:
-        auto = () if shipped else tuple(default_locked_joints(root))
-        locked_joints = list(shipped.locked_joints) if shipped else list(auto)
-    requested = _normalize_locked(locked_joints, model, path)
-    locked: dict[str, float] = {}
-    if requested:
-        q_ref = pin.neutral(model)
-        ids = []
-        for name, value in requested.items():
-            jid = model.getJointId(name)
-            joint = model.joints[jid]
-            if joint.nq != 1:
-                raise URDFError(path, f"joint {name!r} has {joint.nq} position coordinates; only 1-DOF joints lock")
-            if value is not None:
-                q_ref[joint.idx_q] = value
-            locked[name] = float(q_ref[joint.idx_q])
-            ids.append(jid)
-        try:
-            model, (visual,) = pin.buildReducedModel(model, [visual], ids, q_ref)
-        except (RuntimeError, ValueError) as err:
-            # Pinocchio cannot reduce a joint that shares its name with a link (so100's `gripper`);
-            # at the neutral position a locked joint is exactly a fixed one, so fix it in the XML
-            if any(requested[n] not in (None, 0.0) for n in locked):
-                raise URDFError(path, f"cannot lock {', '.join(locked)}: {str(err).splitlines()[0]}") from err
-            for j in root.findall("joint"):
-                if j.get("name") in locked:
-                    j.set("type", "fixed")
-            xml = ET.tostring(root, encoding="unicode")
-            model = pin.buildModelFromXML(xml)
-            visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
 
-    name = shipped.name if shipped else (root.get("name") or path.stem)
-    _check_mass_matrix(model, path)
-    return LoadedModel(model, visual, path, name, shipped, missing, locked, xml, auto)
+def _load_mjcf(path: Path) -> tuple[pin.Model, pin.GeometryModel, dict[str, pin.Inertia], list[str]]:
+    """An MJCF file's model, visual geometry and per-body inertias (Pinocchio's MJCF parser)."""
+    refuse_entities(path, path.read_bytes()[: MAX_URDF_BYTES + 1])
+    try:
+        model = pin.buildModelFromMJCF(str(path))
+    except (RuntimeError, ValueError) as err:
+        raise URDFError(path, f"Pinocchio could not build the MJCF model: {first_message(err)}") from err
+    try:
+        visual = pin.buildGeomFromMJCF(model, str(path), pin.GeometryType.VISUAL)
+    except (RuntimeError, ValueError) as err:
+        warnings.warn(f"{path}: visual geometry left out: {first_message(err)}", MeshWarning, stacklevel=3)
+        visual = pin.GeometryModel()
+    links = {}
+    for j in range(1, model.njoints):
+        body = next((f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == j), None)
+        if body is not None:
+            links[body] = model.inertias[j].copy()
+    return model, visual, links, []
 
 
-_GRIPPER_WORDS = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
+def _posture(
+    model: pin.Model,
+    posture: str | dict[str, float] | None,
+    srdf: SRDF | None,
+    requested: dict[str, float | None],
+    path: Path,
+) -> tuple[np.ndarray, str]:
+    """The configuration (nq,) the locked joints take, and where it comes from, in words."""
+    q = pin.neutral(model)
+    values: dict[str, float] = {}
+    text = "neutral"
+    named = posture if isinstance(posture, str) else None
+    if named is not None:
+        if srdf is None:
+            raise URDFError(path, f"posture {named!r} names an SRDF posture, but no SRDF was found (give --srdf FILE)")
+        if named not in srdf.postures:
+            raise URDFError(
+                srdf.path, f"no posture {named!r}; postures: {', '.join(srdf.postures) or 'none'}"
+            )
+    elif srdf is not None:
+        named = srdf.default_posture()
+    if named is not None and srdf is not None:
+        # joints locked by name keep their documented neutral position; the posture sets the others
+        values.update({k: v for k, v in srdf.postures[named].items() if k not in requested})
+        text = f"SRDF posture {named!r} ({srdf.path.name})"
+    if isinstance(posture, dict):
+        values.update({str(k): float(v) for k, v in posture.items()})
+        text = "the given posture" + (f" over {text}" if text != "neutral" else "")
+    values.update({k: v for k, v in requested.items() if v is not None})
+    for name, value in values.items():
+        if not model.existJointName(name):
+            if name in requested or isinstance(posture, dict) and name in posture:
+                raise JointNotFound(name, list(model.names[1:]), source=str(path))
+            continue  # an SRDF joint this file does not have (SRDFs cover several variants)
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq == 1:
+            q[joint.idx_q] = value
+        elif joint.nq == 2 and joint.nv == 1:  # continuous: (cos, sin)
+            q[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
+    return q, text
 
 
-def default_locked_joints(root: ET.Element) -> list[str]:
-    """The joints a URDF file path gets locked by default: movable mimic joints, and movable joints
-    whose name says ``finger``, ``gripper`` or ``jaw`` (case-insensitive), in URDF order.
+def _locked_value(model: pin.Model, name: str, q: np.ndarray) -> float:
+    joint = model.joints[model.getJointId(name)]
+    if joint.nq == 2 and joint.nv == 1:
+        return float(math.atan2(q[joint.idx_q + 1], q[joint.idx_q]))
+    return float(q[joint.idx_q]) if joint.nq == 1 else 0.0
 
-    Args:
-        root: the parsed ``<robot>`` element.
-    """
+
+def _judge_inertias(
+    model: pin.Model,
+    root: ET.Element | None,
+    links: dict[str, pin.Inertia],
+    controlled: set[str],
+    mode: str,
+    path: Path,
+) -> list[Finding]:
+    """Judge every link's inertia; repair (in ``root``/``links``) or refuse the ones on the chain, per ``mode``."""
+    moving = {f.name for f in model.frames if f.type == pin.FrameType.BODY and _moves(model, f.parentJoint, controlled)}
+    entries: dict[str, tuple[float, np.ndarray, ET.Element | None]] = {}
+    if root is not None:
+        for name, (el, m, tensor) in _link_inertials(root, path).items():
+            entries[name] = (m, tensor, el)
+    else:
+        for name, I in links.items():
+            entries[name] = (float(I.mass), np.array(I.inertia), None)
     out = []
-    for j in root.findall("joint"):
-        name = j.get("name") or ""
-        if j.get("type") in ("revolute", "prismatic") and (j.find("mimic") is not None or _GRIPPER_WORDS.search(name)):
-            out.append(name)
+    for name, (m, tensor, el) in entries.items():
+        found = judge(name, m, tensor)
+        if found is None:
+            continue
+        on = name in moving
+        if not on or mode == "as_is":
+            out.append(replace(found, on_chain=on, action="noted"))
+            continue
+        if mode == "strict" or not found.repairable:
+            hint = "; robot.inertia: repair fixes it" if found.repairable else ""
+            raise URDFError(path, f"link {name!r} (on the controlled chain): inertia {found.fault}{hint}")
+        fixed, change, rel = repair(m, tensor)
+        if el is not None:
+            for key, (r, c) in {"ixx": (0, 0), "iyy": (1, 1), "izz": (2, 2), "ixy": (0, 1), "ixz": (0, 2), "iyz": (1, 2)}.items():
+                el.set(key, repr(float(fixed[r, c])))
+        else:
+            I = links[name]
+            links[name] = pin.Inertia(I.mass, I.lever, fixed)
+            jid = next(f.parentJoint for f in model.frames if f.name == name and f.type == pin.FrameType.BODY)
+            model.inertias[jid] = links[name]
+        out.append(replace(found, on_chain=True, action="repaired", change=change, relative=rel))
     return out
+
+
+def _moves(model: pin.Model, joint: int, controlled: set[str]) -> bool:
+    """Whether a body on ``joint`` moves with a controlled joint (some joint on its path is controlled)."""
+    while joint > 0:
+        if model.names[joint] in controlled:
+            return True
+        joint = model.parents[joint]
+    return False
+
+
+def _reduce(
+    full: pin.Model,
+    visual: pin.GeometryModel,
+    lock_names: list[str],
+    q_ref: np.ndarray,
+    root: ET.Element | None,
+    path: Path,
+) -> tuple[pin.Model, pin.GeometryModel]:
+    """Pinocchio's reduced model with ``lock_names`` locked at ``q_ref``."""
+    if not lock_names:
+        return full, visual
+    ids = [full.getJointId(n) for n in lock_names]
+    try:
+        model, (reduced_visual,) = pin.buildReducedModel(full, [visual], ids, q_ref)
+        return model, reduced_visual
+    except (RuntimeError, ValueError) as err:
+        if root is None:
+            raise URDFError(path, f"cannot lock {', '.join(lock_names)}: {first_message(err)}") from err
+    # Pinocchio cannot reduce a joint that shares its name with a link (so100's `gripper`): fix the locked
+    # joints in the XML, each joint's motion at q_ref folded into its origin
+    _fix_in_xml(root, full, lock_names, q_ref)
+    xml = ET.tostring(root, encoding="unicode")
+    model = _build_model(xml, path)
+    return model, pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+
+
+def _fix_in_xml(root: ET.Element, model: pin.Model, names: list[str], q: np.ndarray) -> None:
+    """Make the named joints ``fixed`` in the URDF, their motion at ``q`` folded into their origins."""
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+
+    def placement(link: str) -> pin.SE3:
+        return data.oMf[model.getFrameId(link, pin.FrameType.BODY)]
+
+    wanted = set(names)
+    for j in root.findall("joint"):
+        if j.get("name") not in wanted:
+            continue
+        parent, child = j.find("parent"), j.find("child")
+        assert parent is not None and child is not None  # checked by _check_structure
+        M = placement(str(parent.get("link"))).actInv(placement(str(child.get("link"))))
+        origin = j.find("origin")
+        if origin is None:
+            origin = ET.SubElement(j, "origin")
+        origin.set("xyz", " ".join(repr(float(x)) for x in M.translation))
+        origin.set("rpy", " ".join(repr(float(x)) for x in pin.rpy.matrixToRpy(M.rotation)))
+        j.set("type", "fixed")
+        for tag in ("axis", "limit", "mimic", "dynamics", "safety_controller", "calibration"):
+            for el in j.findall(tag):
+                j.remove(el)
 
 
 def _normalize_locked(locked_joints, model: pin.Model, path: Path) -> dict[str, float | None]:
@@ -532,39 +710,20 @@ def _normalize_locked(locked_joints, model: pin.Model, path: Path) -> dict[str, 
     return out
 
 
-def _yourdfpy_validate(path: Path) -> None:
-    """Run yourdfpy's own validation (structure and references), without loading meshes."""
-    try:
-        import yourdfpy
-    except ImportError:  # pragma: no cover - a core dependency
-        return
-    import logging
-
-    logger = logging.getLogger("yourdfpy")
-    previous = logger.level
-    logger.setLevel(logging.CRITICAL)
-    try:
-        robot = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
-        ok = robot.validate()
-    except Exception as err:  # yourdfpy raises assorted types on bad input
-        raise URDFError(path, f"yourdfpy rejects the file: {str(err).splitlines()[0] if str(err) else err!r}") from err
-    finally:
-        logger.setLevel(previous)
-    if not ok:
-        raise URDFError(path, "yourdfpy's validation failed (inconsistent links/joints)")
-
-
 def _check_mass_matrix(model: pin.Model, path: Path) -> None:
-    """Refuse a model whose joint-space inertia is singular (e.g. a massless moving subtree)."""
+    """Refuse a chain whose joint-space inertia is singular, naming the joints that carry no mass."""
     data = model.createData()
     q0 = pin.neutral(model)
     for q in (q0, pin.integrate(model, q0, np.full(model.nv, 0.3))):
         M = pin.crba(model, data, q)
         M = np.triu(M) + np.triu(M, 1).T
-        if np.linalg.eigvalsh(M)[0] <= 1e-12 * max(1.0, float(np.abs(M).max())):
-            moving = [model.names[i] for i in range(1, model.njoints)]
+        scale = max(1.0, float(np.abs(M).max()))
+        if model.nv and np.linalg.eigvalsh(M)[0] <= 1e-12 * scale:
+            idx = [i for i in range(model.nv) if M[i, i] <= 1e-12 * scale]
+            names = [n for n in model.names[1:] if any(model.joints[model.getJointId(n)].idx_v == i for i in idx)]
+            which = ", ".join(names) if names else ", ".join(model.names[1:])
             raise URDFError(
                 path,
-                "the joint-space inertia matrix is singular (a moving joint carries no mass); joints: "
-                + ", ".join(moving),
+                f"the chain's joint-space inertia matrix is singular: joint(s) {which} move no mass "
+                "(give the links beyond them an <inertial>, or lock them)",
             )

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from nrftc.config import build_experiment
-from nrftc.defaults import default_config, paper_task_inertia, tip_frame
+from nrftc.chain import chain_end
+from nrftc.defaults import default_config, paper_task_inertia
 from nrftc.task_dynamics import sigma_min_of
 from nrftc.urdf_loader import load_models
 
@@ -36,9 +37,9 @@ def test_default_config_is_valid_and_well_conditioned(urdf, task):
 
 def test_file_urdf_gets_its_tip_frame_and_planar_task():
     cfg, notes = default_config(str(TWO_LINK))
-    assert cfg["robot"]["ee_frame"] == "ee" == tip_frame(load_models(TWO_LINK).model)
+    assert cfg["robot"]["ee_frame"] == "ee" == chain_end(load_models(TWO_LINK).model)
     assert cfg["robot"]["task"] == ["x", "y"]
-    assert any("tip of the kinematic chain" in n for n in notes)
+    assert any(n.startswith("end-effector frame: ee (a tool frame") for n in notes)
 
 
 def test_paper_task_inertia_matches_the_reference_arm(two_link):
@@ -99,29 +100,25 @@ def test_placeholder_limits_mean_no_limit_and_a_frame_on_the_axis_gets_a_mixed_t
     assert sigma_min_of(J) > 2 * exp.robot.sigma_threshold
 
 
-def test_default_locks_of_a_urdf_file():
-    import xml.etree.ElementTree as ET
-
-    from nrftc.urdf_loader import default_locked_joints
-
-    root = ET.fromstring(
-        """<robot name="r">
-        <joint name="shoulder" type="revolute"/><joint name="Finger_1" type="prismatic"/>
-        <joint name="left_jaw" type="revolute"/><joint name="follower" type="revolute"><mimic joint="shoulder"/></joint>
-        <joint name="gripper_mount" type="fixed"/><joint name="wrist" type="continuous"/></robot>"""
-    )
-    assert default_locked_joints(root) == ["Finger_1", "left_jaw", "follower"]
-
-
-def test_tip_frame_stops_before_the_fingers():
+def test_fingers_off_the_chain_are_locked_and_the_chain_is_not():
     from nrftc.urdf_loader import example_robot_data_share
 
     share = example_robot_data_share()
     if share is None:
         pytest.skip("example-robot-data is not installed")
-    loaded = load_models(share / "example-robot-data" / "robots" / "talos_data" / "robots" / "talos_left_arm.urdf")
-    assert loaded.auto_locked == ("gripper_left_joint",)
-    assert tip_frame(loaded.model, stop_at=list(loaded.locked)) == "gripper_left_base_link"
+    path = share / "example-robot-data" / "robots" / "talos_data" / "robots" / "talos_left_arm.urdf"
+    loaded = load_models(path)
+    assert loaded.chain.tip == "wrist_left_ft_tool_link" and loaded.chain.tip_kind == "tool"
+    assert loaded.off_chain == ("gripper_left_joint",)
+    assert list(loaded.model.names[1:]) == [f"arm_left_{i}_joint" for i in range(2, 8)]  # the file starts at link 1
+    # the end of the deepest chain stops at the gripper's base, never a finger
+    assert chain_end(loaded.full_model) == "gripper_left_base_link"
+
+
+def test_a_finger_named_chain_is_controlled_not_locked():
+    """finger_edu's joints are all named finger_*: the chain to its tip is controlled (it used to lock them all)."""
+    loaded = load_models("finger_edu")
+    assert loaded.model.nv == 3 and loaded.off_chain == ()
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,7 @@ LSMC baseline within 10x of NRFTC.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -73,30 +74,27 @@ def _robot_file(rel: str):
 
 
 @pytest.mark.parametrize(
-    ("rel", "gripper"),
+    ("rel", "gripper", "beyond"),
     [
-        ("so_arm_description/urdf/so100.urdf", "gripper"),
-        ("talos_data/robots/talos_left_arm.urdf", "gripper_left_joint"),
+        ("so_arm_description/urdf/so100.urdf", "gripper", "jaw"),
+        ("talos_data/robots/talos_left_arm.urdf", "gripper_left_joint", "gripper_left_motor_double_link"),
     ],
 )
-def test_gripper_of_a_urdf_path_is_locked_by_default(rel, gripper, tmp_path, capsys):
+def test_gripper_of_a_urdf_path_is_off_the_chain_and_locked(rel, gripper, beyond, tmp_path, capsys):
     path = str(_robot_file(rel))
     out = tmp_path / "locked"
     args = ["run", "--urdf", path, "--no-html", "--no-figures", "--set", "sim.T=0.05"]
     assert main([*args, "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert f"locked by default: {gripper}" in text and "--lock none" in text
+    assert re.search(rf"locked off the chain: 1 joints at .*: {gripper}", text)
     cfg = yaml.safe_load((out / "config.yaml").read_text())
-    assert gripper in cfg["robot"]["locked_joints"]
     ee = cfg["robot"]["ee_frame"]
     assert "motor" not in ee and "finger" not in ee and ee not in ("jaw", "gripper_left_motor_double_link")
-    # --lock none keeps the gripper joint
+    # a tip beyond the gripper joint puts it on the chain: then it moves
     free = tmp_path / "free"
-    assert main([*args, "--out", str(free), "--lock", "none", "--ee-frame", ee]) == 0
+    assert main([*args, "--out", str(free), "--ee-frame", beyond]) == 0
     text = capsys.readouterr().out
-    assert "locked by default" not in text
-    cfg = yaml.safe_load((free / "config.yaml").read_text())
-    assert cfg["robot"]["locked_joints"] == {} or cfg["robot"]["locked_joints"] == []
-    unlocked = load_models(path, locked_joints=[]).model
+    assert "locked off the chain" not in text
+    unlocked = load_models(path, tip=beyond).model
     assert gripper in unlocked.names
     assert SimulationLog.load(free / "NRFTC.npz").q.shape[1] == unlocked.nq

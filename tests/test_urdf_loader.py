@@ -46,8 +46,11 @@ def test_panda_fingers_locked_by_default():
     robot = nrftc.load_robot("panda", task="pose")
     assert robot.nv == 7
     assert set(robot.locked) == {"panda_finger_joint1", "panda_finger_joint2"}
+    # the fingers are off the chain to the hand: `locked_joints=[]` does not move them, a finger tip does
     unlocked = nrftc.load_robot("panda", task="pose", locked_joints=[])
-    assert unlocked.nv == 9
+    assert unlocked.nv == 7 and unlocked.locked == {"panda_finger_joint1": 0.001, "panda_finger_joint2": 0.0}
+    finger = nrftc.load_robot("panda", ee_frame="panda_leftfinger", task="position", locked_joints=[])
+    assert finger.joint_names == [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1"]
 
 
 def test_lock_joint_at_value():
@@ -106,14 +109,14 @@ def test_not_a_robot(tmp_path):
 
 def test_no_joints(tmp_path):
     p = write(tmp_path, '<robot name="r"><link name="a"/></robot>')
-    with pytest.raises(URDFError, match=r"arm\.urdf: the URDF has no joints"):
+    with pytest.raises(URDFError, match=r"arm\.urdf: the file has no moving joint"):
         nrftc.load_robot(p, ee_frame="a")
 
 
 def test_only_fixed_joints(tmp_path):
     text = re.sub(r'type="revolute"', 'type="fixed"', GOOD)
     p = write(tmp_path, text)
-    with pytest.raises(URDFError, match=r"only fixed joints"):
+    with pytest.raises(URDFError, match=r"arm\.urdf: the file has no moving joint \(only fixed joints"):
         nrftc.load_robot(p, ee_frame="ee")
 
 
@@ -134,23 +137,39 @@ def test_unknown_joint_to_lock():
 
 
 @pytest.mark.parametrize(
-    ("old", "new", "fault"),
+    ("old", "new", "fault", "repairable"),
     [
-        ('<mass value="10.0"/>', '<mass value="-1.0"/>', r"link 'link1': non-physical mass -1 kg"),
-        ('<mass value="10.0"/>', '<mass value="0"/>', r"link 'link1': mass 0 kg with a non-zero inertia"),
-        ('<mass value="10.0"/>', '<mass value="nan"/>', r"link 'link1': mass and inertia must be finite"),
-        ('ixx="0.002"', 'ixx="-0.5"', r"link 'link1': inertia tensor is not positive definite"),
+        ('<mass value="10.0"/>', '<mass value="-1.0"/>', r"non-physical mass -1 kg", False),
+        ('<mass value="10.0"/>', '<mass value="nan"/>', r"mass and inertia must be finite", False),
+        ('<mass value="10.0"/>', '<mass value="0"/>', r"mass 0 kg with a non-zero inertia", True),
+        ('ixx="0.002"', 'ixx="-0.5"', r"not positive semi-definite", True),
         (
             'ixx="0.002" ixy="0" ixz="0" iyy="0.20833333333333334"',
             'ixx="0.002" ixy="0" ixz="0" iyy="0.01"',
-            r"link 'link1': inertia violates the triangle inequality",
+            r"violates the triangle inequality",
+            True,
         ),
     ],
 )
-def test_non_physical_inertia(tmp_path, old, new, fault):
+def test_non_physical_inertia_on_the_chain(tmp_path, old, new, fault, repairable):
+    """strict refuses every fault on the chain; repair (the default) fixes the repairable ones and reports them."""
     p = write(tmp_path, GOOD.replace(old, new, 1))
-    with pytest.raises(URDFError, match=fault):
-        nrftc.load_robot(p, ee_frame="ee")
+    with pytest.raises(URDFError, match=rf"link 'link1' \(on the controlled chain\): inertia {fault}"):
+        nrftc.load_robot(p, ee_frame="ee", inertia="strict")
+    if not repairable:
+        with pytest.raises(URDFError, match=rf"link 'link1' \(on the controlled chain\): inertia {fault}"):
+            nrftc.load_robot(p, ee_frame="ee")
+        return
+    robot = nrftc.load_robot(p, ee_frame="ee", task="xy")
+    (finding,) = robot.inertia_findings
+    assert finding.link == "link1" and finding.on_chain and finding.action == "repaired"
+    assert re.search(fault, finding.describe()) and "repaired" in finding.describe()
+    I = robot.link_inertias()["link1"].inertia
+    eig = np.linalg.eigvalsh(I)
+    assert eig[0] >= -1e-15 and eig[0] + eig[1] >= eig[2] - 1e-12  # physical after the repair
+    as_is = nrftc.load_robot(p, ee_frame="ee", inertia="as_is", task="xy") if new != '<mass value="0"/>' else None
+    if as_is is not None:
+        assert as_is.inertia_findings[0].action == "noted"
 
 
 def test_missing_mesh_warns_and_loads(tmp_path):
@@ -166,13 +185,15 @@ def test_missing_mesh_warns_and_loads(tmp_path):
 
 
 @pytest.mark.parametrize("jtype", ["floating", "planar"])
-def test_floating_or_planar_joint_refused(tmp_path, jtype):
+def test_floating_or_planar_joint_on_the_chain_is_refused_and_a_base_below_it_runs(tmp_path, jtype):
     p = write(
         tmp_path,
         GOOD.replace('<joint name="joint1" type="revolute">', f'<joint name="joint1" type="{jtype}">'),
     )
-    with pytest.raises(URDFError, match=rf"joint 'joint1' is '{jtype}': nrftc is for fixed-base arms"):
+    with pytest.raises(URDFError, match=rf"joint 'joint1' on the chain to 'ee' has \d degrees of freedom.*--base LINK"):
         nrftc.load_robot(p, ee_frame="ee")
+    robot = nrftc.load_robot(p, ee_frame="ee", base="link1", task=["x"])
+    assert robot.joint_names == ["joint2"] and robot.off_chain == ("joint1",)
 
 
 def test_unknown_joint_type(tmp_path):

@@ -71,6 +71,7 @@ def load_config_robot(spec: RobotSection, base_dir: Path, source: str = "") -> t
     """
     urdf = resolve_urdf(spec.urdf, base_dir)
     pkg = None if spec.package_dirs is None else [str((base_dir / d).resolve()) for d in spec.package_dirs]
+    srdf = None if spec.srdf is None else str((base_dir / Path(spec.srdf).expanduser()).resolve())
     try:
         robot = load_robot(
             urdf,
@@ -81,8 +82,14 @@ def load_config_robot(spec: RobotSection, base_dir: Path, source: str = "") -> t
             package_dirs=pkg or None,
             sigma_threshold=spec.sigma_threshold,
             damping=spec.damping,
+            base=spec.chain.base,
+            posture=spec.posture,
+            srdf=srdf,
+            inertia=spec.inertia,
         )
     except FrameNotFound as err:
+        if getattr(err, "what", "") == "base link":
+            raise as_config_error(err, "robot.chain.base", spec.chain.base, source) from err
         raise as_config_error(err, "robot.ee_frame", spec.ee_frame, source) from err
     except JointNotFound as err:
         raise as_config_error(err, "robot.locked_joints", spec.locked_joints, source) from err
@@ -96,8 +103,9 @@ def load_config_robot(spec: RobotSection, base_dir: Path, source: str = "") -> t
         ee_frame=robot.ee_frame,
         task=list(robot.task.axes) if robot.task.name == "custom" else robot.task.name,
         gravity=tuple(robot.gravity.tolist()),
-        locked_joints=robot.locked,
+        locked_joints={n: v for n, v in robot.locked.items() if n not in robot.off_chain},
         package_dirs=pkg or None,
+        srdf=srdf,
     )
     return robot, resolved
 

@@ -41,6 +41,22 @@ def _locked_joints(value: Any, path: str) -> list[str] | dict[str, Any]:
     return value
 
 
+def _posture(value: Any, path: str) -> str | dict[str, float]:
+    if isinstance(value, str) and value:
+        return value
+    if isinstance(value, Mapping):
+        return {str(j): as_float(v, f"{path}.{j}") for j, v in value.items()}
+    raise ConfigError(path, value, "expected an SRDF posture name or a mapping joint: position [rad or m]")
+
+
+def _inertia_mode(value: Any, path: str) -> str:
+    from ..inertia import MODES
+
+    if value not in MODES:
+        raise ConfigError(path, value, f"expected one of {', '.join(MODES)}")
+    return str(value)
+
+
 def _folders(value: Any, path: str) -> list[str]:
     if not isinstance(value, list) or not all(isinstance(d, str) for d in value):
         raise ConfigError(path, value, "expected a list of folder paths")
@@ -110,6 +126,18 @@ class ModelErrorSection(Section):
 
 
 @dataclass(frozen=True)
+class ChainSection(Section):
+    """``robot.chain``: the controlled chain of the robot's tree, from a base link to a tip frame."""
+
+    base: str | None = setting(
+        None, check=text("expected a link name"), emit="if_set", doc="the chain's base link (default: the root)"
+    )
+    tip: str | None = setting(
+        None, check=text("expected a frame name"), emit="never", doc="the tip frame (the same as robot.ee_frame)"
+    )
+
+
+@dataclass(frozen=True)
 class RobotSection(Section):
     """``robot``: the arm, its end-effector frame, task, gravity and singularity regularization."""
 
@@ -130,6 +158,26 @@ class RobotSection(Section):
     package_dirs: list[str] | None = setting(
         None, check=_folders, emit="if_set", doc="extra folders for package:// mesh URIs"
     )
+    chain: ChainSection = setting(None, check=section(ChainSection), doc="the controlled chain: base link, tip")
+    posture: Any = setting(
+        None, check=_posture, emit="if_set", doc="locked joints' posture: an SRDF posture name or joint -> value"
+    )
+    srdf: str | None = setting(None, check=text("expected an SRDF file path"), emit="if_set", doc="SRDF file")
+    inertia: str = setting("repair", check=_inertia_mode, doc="non-physical link inertias: repair | strict | as_is")
+
+    @classmethod
+    def finish(cls, values: dict[str, Any], path: str, given: Mapping[str, Any]) -> dict[str, Any]:
+        """``chain.tip`` and ``ee_frame`` name one frame: either may be given, both must agree."""
+        tip = values["chain"].tip
+        if tip is not None:
+            if values["ee_frame"] is not None and values["ee_frame"] != tip:
+                raise ConfigError(
+                    f"{path}.chain.tip" if path else "chain.tip",
+                    tip,
+                    f"differs from robot.ee_frame {values['ee_frame']!r}: they name the same frame; give one",
+                )
+            values["ee_frame"] = tip
+        return values
 
 
 @dataclass(frozen=True)
