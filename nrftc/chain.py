@@ -14,7 +14,7 @@ The default tip, when none is named (:func:`tip_candidates`, best first):
 3. a *foot* (``*foot``): a legged robot without an arm controls one leg;
 4. a *tip* (``*tip``, ``*tip_link``);
 
-each on a chain of at least two moving joints; within a kind, the longest chain wins, then the frame
+each on a chain of at least two moving joints that all carry mass; within a kind, the longest chain wins, then the frame
 furthest along its last body, then the first in the file. A tree without any of these gets the end of
 its deepest chain (:func:`chain_end`), stopping before a gripper's fingers.
 """
@@ -35,6 +35,7 @@ _TOOL = re.compile(r"(^|_)(tool0|tcp|end_?effector|eef|ee|grasping_frame|tool_li
 _HAND = {"hand", "gripper", "palm"}
 _NOT_HAND = {
     "finger",
+    "fingertip",
     "thumb",
     "index",
     "middle",
@@ -175,6 +176,9 @@ def tip_candidates(model: pin.Model, base: str | None = None, source: str = "") 
         source: the file, for error messages.
     """
     base_joint = model.frames[_body_frame(model, base, source, "base link")].parentJoint if base else 0
+    data = model.createData()
+    pin.computeSubtreeMasses(model, data)
+    massless = {j for j in range(1, model.njoints) if data.mass[j] <= 0.0}  # such a chain's inertia is singular
     out: list[TipCandidate] = []
     seen: set[str] = set()
     for i, f in enumerate(model.frames):
@@ -184,7 +188,7 @@ def tip_candidates(model: pin.Model, base: str | None = None, source: str = "") 
         if kind is None:
             continue
         joints = _moving_between(model, base_joint, f.parentJoint)
-        if joints is None or len(joints) < MIN_CHAIN:
+        if joints is None or len(joints) < MIN_CHAIN or massless.intersection(joints):
             continue
         seen.add(f.name)
         out.append(TipCandidate(f.name, kind, tuple(model.names[j] for j in joints), _offset(model, i)))

@@ -50,7 +50,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="run an experiment (a YAML config, or --urdf for a default one)")
     r.add_argument("config", nargs="?", help="experiment YAML (e.g. configs/paper_table2.yaml)")
     r.add_argument("--urdf", help="run the default experiment on this URDF file or shipped robot name")
-    r.add_argument("--ee-frame", help="end-effector frame (with --urdf)")
+    r.add_argument("--ee-frame", help="end-effector frame: the tip of the controlled chain (with --urdf)")
+    _add_chain_args(r)
     r.add_argument("--task", help='task (with --urdf): xy, position, pose, or axes like "x,y,rz"')
     r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
     r.add_argument(
@@ -75,6 +76,12 @@ def _parser() -> argparse.ArgumentParser:
 
     sub.add_parser("list", help="list the registries and the shipped robots")
 
+    i = sub.add_parser("inspect", help="show a robot file's tree, chains and what `nrftc run --urdf` would do")
+    i.add_argument("file", help="a URDF, xacro or MJCF file, or a shipped robot name")
+    i.add_argument("--ee-frame", help="the chain's tip frame (default: chosen as `nrftc run` does)")
+    _add_chain_args(i)
+    i.add_argument("--json", action="store_true", help="write the report as JSON")
+
     v = sub.add_parser("view", help="replay a run directory in MeshCat (or write an HTML replay)")
     v.add_argument("run_dir")
     v.add_argument("--controller", help="controller to show (default: all)")
@@ -84,6 +91,38 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--incomplete", action="store_true", help="show the finished controllers of an incomplete run")
     _add_sweep_parser(sub)
     return p
+
+
+def _add_chain_args(p) -> None:
+    p.add_argument("--base", metavar="LINK", help="the controlled chain's base link (default: the root)")
+    p.add_argument("--posture", metavar="NAME", help="SRDF posture of the locked joints (default: the SRDF's own)")
+    p.add_argument("--srdf", metavar="FILE", help="SRDF file (default: one beside the robot file)")
+    p.add_argument(
+        "--inertia", choices=("repair", "strict", "as_is"), help="non-physical link inertias on the chain (default repair)"
+    )
+    p.add_argument(
+        "--package-path", metavar="DIR", action="append", default=[], help="a folder for package:// URIs (repeatable)"
+    )
+
+
+def _chain_kwargs(args) -> dict[str, Any]:
+    return {
+        "base": args.base,
+        "posture": args.posture,
+        "srdf": args.srdf,
+        "inertia": args.inertia or "repair",
+        "package_dirs": [str(Path(d).expanduser().resolve()) for d in args.package_path] or None,
+    }
+
+
+def _cmd_inspect(args) -> int:
+    import json
+
+    from .inspection import format_report, inspect_robot
+
+    report = inspect_robot(args.file, tip=args.ee_frame, **_chain_kwargs(args))
+    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    return EXIT_OK if "error" not in report else EXIT_BAD_INPUT
 
 
 def _cmd_run(args) -> int:
@@ -103,7 +142,7 @@ def _cmd_run(args) -> int:
         task = args.task
         if task and "," in task:
             task = [a.strip() for a in task.split(",")]
-        config, notes = default_config(args.urdf, args.ee_frame, task, locked_joints=locks)
+        config, notes = default_config(args.urdf, args.ee_frame, task, locked_joints=locks, **_chain_kwargs(args))
         echo(f"default experiment for {args.urdf}:")
         for n in notes:
             echo(f"  {n}")
@@ -114,6 +153,12 @@ def _cmd_run(args) -> int:
     else:
         if args.ee_frame or args.task:
             raise _BadArgs("--ee-frame and --task go with --urdf; in a config use robot.ee_frame / robot.task")
+        given = [f for f in ("base", "posture", "srdf", "inertia", "package_path") if getattr(args, f)]
+        if given:
+            raise _BadArgs(
+                f"--{given[0].replace('_', '-')} goes with --urdf; in a config use robot.chain.base, robot.posture, "
+                "robot.srdf, robot.inertia, robot.package_dirs"
+            )
         source = args.config
         overrides = _lock_override(locks) + list(args.set)
         exp = load_experiment(args.config, overrides)
@@ -347,7 +392,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_BAD_INPUT
-    handlers = {"run": _cmd_run, "check": _cmd_check, "list": _cmd_list, "view": _cmd_view, "sweep": _cmd_sweep}
+    handlers = {
+        "run": _cmd_run,
+        "check": _cmd_check,
+        "list": _cmd_list,
+        "view": _cmd_view,
+        "sweep": _cmd_sweep,
+        "inspect": _cmd_inspect,
+    }
     try:
         with _stop_signals():
             return handlers[args.command](args)

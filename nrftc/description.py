@@ -109,6 +109,13 @@ def expand_xacro(path: Path, mappings: dict[str, str] | None = None) -> bytes:
             "installed (xacro FILE > FILE.urdf) and give nrftc the URDF, with --package-path for its meshes",
         ) from err
     except Exception as err:  # xacro raises its own types and XML errors for bad input
+        if "No module named" in str(err) or "substitution args not supported" in str(err):
+            raise URDFError(
+                path,
+                "needs ROS at expansion time ($(find ...) looks packages up through ROS's package index); expand it "
+                "where ROS is installed (xacro FILE > FILE.urdf) and give nrftc the URDF, with --package-path for "
+                "its meshes",
+            ) from err
         text = str(err).strip().splitlines()
         raise URDFError(path, f"xacro could not expand it: {text[0] if text else type(err).__name__}") from err
     return doc.toprettyxml(indent="  ", encoding="utf-8")

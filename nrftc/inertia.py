@@ -70,9 +70,7 @@ class Finding:
                 f"inertia of link {self.link!r} {where} repaired: {self.fault}; "
                 f"tensor changed by {self.change:.3g} kg m^2 ({100 * self.relative:.3g} % of its largest moment)"
             )
-        return f"inertia of link {self.link!r} {where}: {self.fault}" + (
-            "" if self.on_chain else "; left as it is"
-        )
+        return f"inertia of link {self.link!r} {where}: {self.fault}" + ("" if self.on_chain else "; left as it is")
 
 
 def _moments(tensor: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,7 @@ import pinocchio as pin
 from . import task_dynamics as _td
 from .exceptions import FrameNotFound, IKError, InputError, TaskError, short_repr
 from .task_dynamics import Task, TaskDynamics, parse_task
-from .urdf_loader import LoadedModel, link_inertias, load_models
+from .urdf_loader import LoadedModel, load_models
 
 
 def frame_id(model: pin.Model, name: str, source: str = "") -> int:
@@ -179,7 +179,7 @@ class Robot:
         Pinocchio merges link inertias into their joints' bodies; this recovers them per link
         (for per-link model error, :mod:`nrftc.model_error`). Links without ``<inertial>`` are left out.
         """
-        return link_inertias(self._loaded.xml)
+        return {name: inertia.copy() for name, inertia in self._loaded.links.items()}
 
     def copy_model(self) -> pin.Model:
         """An independent copy of the model (for a plant that differs from the controller's)."""

@@ -218,11 +218,20 @@ def check_circle(
         th = omega * k * h
         p = p0.translation + radius * (math.cos(th) * u + math.sin(th) * w)
         try:
-            q = robot.ik(robot.task.as_target(p, p0.rotation), q)
+            target = robot.task.as_target(p, p0.rotation)
+            q = _weighted_ik(robot, target, q, q0) if robot.is_redundant else robot.ik(target, q)
         except IKError:
             return PathCheck(np.array(qs or [q0]), 0.0, np.inf, np.inf, 0.0, f"IK fails at {th:.2f} rad on the circle")
         qs.append(q)
     Q = np.array(qs)
+    limit_qs = list(Q[1 : samples + 1])
+    if robot.is_redundant:  # the start's transient onto the circle, before the null-space PD acts
+        try:
+            limit_qs.append(
+                _weighted_ik(robot, robot.task.as_target(p0.translation + radius * u, p0.rotation), q0, None)
+            )
+        except IKError:
+            return PathCheck(Q, 0.0, np.inf, np.inf, 0.0, "the transient onto the circle does not converge")
     lo, hi, finite = _range_of(robot)
     span = np.where(finite, hi - lo, 1.0)
     data = robot.model.createData()
@@ -239,8 +248,10 @@ def check_circle(
         vr = max(vr, float(np.max(np.abs(v) / robot.velocity_limit)))
         tau = np.abs(pin.rnea(robot.model, data, qk, v, acc)) + force_amplitude * np.abs(J[lin]).sum(axis=0) + a
         er = max(er, float(np.max(np.where(np.isfinite(robot.effort_limit), tau / robot.effort_limit, 0.0))))
-        ang = joint_angles(robot, qk)
-        if finite.any():
+
+    if finite.any():
+        for qk in limit_qs:
+            ang = joint_angles(robot, qk)
             m = np.minimum(ang - lo, hi - ang)[finite] / span[finite]
             margin = min(margin, float(m.min()))
     problem = ""
@@ -253,6 +264,39 @@ def check_circle(
     elif er > EFFORT_FRACTION:
         problem = f"nominal torques reach {100 * er:.0f} % of the URDF effort limits"
     return PathCheck(Q, float(smin), vr, er, float(margin), problem)
+
+
+def _weighted_ik(robot: Robot, target, q: np.ndarray, q_rest: np.ndarray | None, iters: int = 100) -> np.ndarray:
+    """The configuration a redundant arm's controller settles in on ``target``: the task solved through the
+    inertia-weighted inverse ``Jbar = D^-1 J^T (J D^-1 J^T)^-1`` (the law's redundancy resolution, eq. (16)),
+    the null-space posture pulled toward ``q_rest`` as the null-space PD does (None: not pulled, as in a
+    transient faster than that PD); warm-started at ``q`` (nq,).
+
+    Raises:
+        IKError: the task error does not fall below 1e-8 [m, rad].
+    """
+    data = robot.model.createData()
+    err = np.inf
+    for _ in range(iters):
+        e = robot.task.error(robot.task.coordinates(robot.placement(q)), target)
+        J = robot.jacobian6(q)[robot.task.rows]
+        D = pin.crba(robot.model, data, q)
+        D = np.triu(D) + np.triu(D, 1).T
+        DiJt = np.linalg.solve(D, J.T)
+        Jbar = DiJt @ np.linalg.inv(J @ DiJt + 1e-9 * np.eye(robot.task.m))
+        N = np.eye(robot.nv) - Jbar @ J
+        err = float(np.linalg.norm(e))
+        pull = N @ pin.difference(robot.model, q, q_rest) if q_rest is not None else np.zeros(robot.nv)
+        dq = -Jbar @ e + pull
+        if err < 1e-10 and np.linalg.norm(pull) < 1e-9:
+            break
+        step = float(np.linalg.norm(dq))
+        if step > 0.5:
+            dq *= 0.5 / step
+        q = pin.integrate(robot.model, q, dq)
+    if err > 1e-8:
+        raise IKError(f"{robot.name}: the weighted inverse kinematics did not reach the target (residual {err:.3g})")
+    return q
 
 
 def size_circle(

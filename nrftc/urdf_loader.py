@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 import stat
 import warnings
 import xml.etree.ElementTree as ET
@@ -194,9 +193,7 @@ def _read_xml(path: Path, raw: bytes | None = None) -> ET.Element:
             if not stat.S_ISREG(st.st_mode):
                 raise URDFError(path, "not a regular file: a URDF must be a regular file")
             if st.st_size > MAX_URDF_BYTES:
-                raise URDFError(
-                    path, f"{st.st_size} bytes: larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have"
-                )
+                raise URDFError(path, f"{st.st_size} bytes: larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have")
             with path.open("rb") as fh:
                 raw = fh.read(MAX_URDF_BYTES + 1)
         except OSError as err:
@@ -236,9 +233,7 @@ def _check_structure(root: ET.Element, path: Path) -> None:
         name = j.get("name")
         jtype = j.get("type")
         if jtype not in _JOINT_TYPES:
-            raise URDFError(
-                path, f"joint {name!r} has type {jtype!r}; valid: {', '.join(sorted(_JOINT_TYPES))}"
-            )
+            raise URDFError(path, f"joint {name!r} has type {jtype!r}; valid: {', '.join(sorted(_JOINT_TYPES))}")
         parent = j.find("parent")
         child = j.find("child")
         pl = parent.get("link") if parent is not None else None
@@ -420,26 +415,7 @@ def load_models(
     """
     if inertia not in MODES:
         raise URDFError(str(urdf), f"inertia mode {inertia!r}: valid: {', '.join(MODES)}")
-    path, shipped = resolve_urdf(urdf)
-    fmt = file_format(path)
-    dirs = [Path(d).expanduser().resolve() for d in (package_dirs or [])]
-    share = example_robot_data_share()
-    if share is not None:
-        dirs.append(share)
-    dirs.append(path.parent)
-    if fmt == "mjcf":
-        full, visual, links, missing = _load_mjcf(path)
-        root = None
-    else:
-        root = _read_xml(path, expand_xacro(path) if fmt == "xacro" else None)
-        _check_structure(root, path)
-        dropped = resolve_visual_meshes(root, path, dirs)
-        for fname, why in dropped:
-            warnings.warn(f"{path}: mesh {fname!r} {why}; its visual is left out", MeshWarning, stacklevel=2)
-        missing = [fname for fname, _ in dropped]
-        full = _build_model(ET.tostring(root, encoding="unicode"), path)
-        links = {}
-        visual = None
+    path, shipped, fmt, full, root, links, visual, missing = _read_description(urdf, package_dirs)
     if full.nv == 0:
         raise URDFError(path, "the file has no moving joint (only fixed joints, or none): nothing to control")
     tip_kind = "named"
@@ -495,6 +471,41 @@ def load_models(
         full,
         links,
     )
+
+
+def _read_description(urdf: str | os.PathLike, package_dirs: list[str | os.PathLike] | None):
+    """Read and check a description file: ``(path, shipped, format, full model, URDF root or None, links,
+    visual model or None (URDF: built later), missing meshes)``."""
+    path, shipped = resolve_urdf(urdf)
+    fmt = file_format(path)
+    dirs = [Path(d).expanduser().resolve() for d in (package_dirs or [])]
+    share = example_robot_data_share()
+    if share is not None:
+        dirs.append(share)
+    dirs.append(path.parent)
+    if fmt == "mjcf":
+        full, visual, links, missing = _load_mjcf(path)
+        return path, shipped, fmt, full, None, links, visual, missing
+    root = _read_xml(path, expand_xacro(path) if fmt == "xacro" else None)
+    _check_structure(root, path)
+    dropped = resolve_visual_meshes(root, path, dirs)
+    for fname, why in dropped:
+        warnings.warn(f"{path}: mesh {fname!r} {why}; its visual is left out", MeshWarning, stacklevel=3)
+    missing = [fname for fname, _ in dropped]
+    xml = ET.tostring(root, encoding="unicode")
+    return path, shipped, fmt, _build_model(xml, path), root, link_inertias(xml), None, missing
+
+
+def read_tree(
+    urdf: str | os.PathLike, package_dirs: list[str | os.PathLike] | None = None
+) -> tuple[pin.Model, dict[str, pin.Inertia]]:
+    """The whole tree of a robot file, nothing locked, and each link's own inertia (``nrftc inspect``).
+
+    Raises:
+        URDFError, RobotNotFound: a file that cannot be read or built.
+    """
+    _, _, _, full, _, links, _, _ = _read_description(urdf, package_dirs)
+    return full, links
 
 
 def _build_model(xml: str, path: Path) -> pin.Model:
@@ -560,9 +571,7 @@ def _posture(
         if srdf is None:
             raise URDFError(path, f"posture {named!r} names an SRDF posture, but no SRDF was found (give --srdf FILE)")
         if named not in srdf.postures:
-            raise URDFError(
-                srdf.path, f"no posture {named!r}; postures: {', '.join(srdf.postures) or 'none'}"
-            )
+            raise URDFError(srdf.path, f"no posture {named!r}; postures: {', '.join(srdf.postures) or 'none'}")
     elif srdf is not None:
         named = srdf.default_posture()
     if named is not None and srdf is not None:
@@ -575,7 +584,7 @@ def _posture(
     values.update({k: v for k, v in requested.items() if v is not None})
     for name, value in values.items():
         if not model.existJointName(name):
-            if name in requested or isinstance(posture, dict) and name in posture:
+            if name in requested or (isinstance(posture, dict) and name in posture):
                 raise JointNotFound(name, list(model.names[1:]), source=str(path))
             continue  # an SRDF joint this file does not have (SRDFs cover several variants)
         joint = model.joints[model.getJointId(name)]
@@ -624,7 +633,14 @@ def _judge_inertias(
             raise URDFError(path, f"link {name!r} (on the controlled chain): inertia {found.fault}{hint}")
         fixed, change, rel = repair(m, tensor)
         if el is not None:
-            for key, (r, c) in {"ixx": (0, 0), "iyy": (1, 1), "izz": (2, 2), "ixy": (0, 1), "ixz": (0, 2), "iyz": (1, 2)}.items():
+            for key, (r, c) in {
+                "ixx": (0, 0),
+                "iyy": (1, 1),
+                "izz": (2, 2),
+                "ixy": (0, 1),
+                "ixz": (0, 2),
+                "iyz": (1, 2),
+            }.items():
                 el.set(key, repr(float(fixed[r, c])))
         else:
             I = links[name]

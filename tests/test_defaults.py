@@ -7,8 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from nrftc.config import build_experiment
 from nrftc.chain import chain_end
+from nrftc.config import build_experiment
 from nrftc.defaults import default_config, paper_task_inertia
 from nrftc.task_dynamics import sigma_min_of
 from nrftc.urdf_loader import load_models

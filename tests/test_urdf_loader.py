@@ -190,7 +190,7 @@ def test_floating_or_planar_joint_on_the_chain_is_refused_and_a_base_below_it_ru
         tmp_path,
         GOOD.replace('<joint name="joint1" type="revolute">', f'<joint name="joint1" type="{jtype}">'),
     )
-    with pytest.raises(URDFError, match=rf"joint 'joint1' on the chain to 'ee' has \d degrees of freedom.*--base LINK"):
+    with pytest.raises(URDFError, match=r"joint 'joint1' on the chain to 'ee' has \d degrees of freedom.*--base LINK"):
         nrftc.load_robot(p, ee_frame="ee")
     robot = nrftc.load_robot(p, ee_frame="ee", base="link1", task=["x"])
     assert robot.joint_names == ["joint2"] and robot.off_chain == ("joint1",)
