@@ -98,7 +98,9 @@ def _add_chain_args(p) -> None:
     p.add_argument("--posture", metavar="NAME", help="SRDF posture of the locked joints (default: the SRDF's own)")
     p.add_argument("--srdf", metavar="FILE", help="SRDF file (default: one beside the robot file)")
     p.add_argument(
-        "--inertia", choices=("repair", "strict", "as_is"), help="non-physical link inertias on the chain (default repair)"
+        "--inertia",
+        choices=("repair", "strict", "as_is"),
+        help="non-physical link inertias on the chain (default: repair)",
     )
     p.add_argument(
         "--package-path", metavar="DIR", action="append", default=[], help="a folder for package:// URIs (repeatable)"

@@ -19,7 +19,20 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "foundation",
         ("nrftc.exceptions", "nrftc.params", "nrftc.registry", "nrftc.plugin", "nrftc._io", "nrftc.safe_yaml"),
     ),
-    ("model", ("nrftc.meshes", "nrftc.urdf_loader", "nrftc.robot", "nrftc.task_dynamics", "nrftc.theory")),
+    (
+        "model",
+        (
+            "nrftc.meshes",
+            "nrftc.description",
+            "nrftc.inertia",
+            "nrftc.chain",
+            "nrftc.locking",
+            "nrftc.urdf_loader",
+            "nrftc.robot",
+            "nrftc.task_dynamics",
+            "nrftc.theory",
+        ),
+    ),
     (
         "plug-ins",
         (
@@ -58,6 +71,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "nrftc.sizing",
             "nrftc.checks",
             "nrftc.manifest",
+            "nrftc.inspection",
         ),
     ),
     ("outputs", ("nrftc.plots", "nrftc.report", "nrftc.playback", "nrftc.meshcat_playback")),

@@ -17,7 +17,10 @@ from .conftest import ROOT, TWO_LINK
 MJCF = ROOT / "urdf" / "two_link_planar.xml"
 
 # a base carrying two 2-joint arms, A and B: the smallest tree
-_LINK = '<link name="{n}"><inertial><origin xyz="0.1 0 0"/><mass value="{m}"/><inertia ixx="{ixx}" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+_LINK = (
+    '<link name="{n}"><inertial><origin xyz="0.1 0 0"/><mass value="{m}"/>'
+    '<inertia ixx="{ixx}" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+)
 _JOINT = (
     '<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/><origin xyz="{o}"/>'
     '<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="100" velocity="10"/></joint>'
@@ -34,14 +37,16 @@ def tree(ixx_a: float = 0.002, ixx_b: float = 0.002) -> str:
         parts += [_JOINT.format(n=f"{arm}_j1", p="base", c=f"{arm}1", o=off)]
         parts += [_JOINT.format(n=f"{arm}_j2", p=f"{arm}1", c=f"{arm}2", o="0.3 0 0")]
         parts += [
-            f'<joint name="{arm}_tip" type="fixed"><parent link="{arm}2"/><child link="{arm}_tool0"/><origin xyz="0.3 0 0"/></joint>'
+            f'<joint name="{arm}_tip" type="fixed"><parent link="{arm}2"/><child link="{arm}_tool0"/>'
+            '<origin xyz="0.3 0 0"/></joint>'
         ]
     return "\n".join([*parts, "</robot>"])
 
 
 SRDF = """<robot name="twin">
   <group name="b_arm"><joint name="b_j1"/><joint name="b_j2"/></group>
-  <group_state name="folded" group="b_arm"><joint name="b_j1" value="0.3"/><joint name="b_j2" value="-0.7"/></group_state>
+  <group_state name="folded" group="b_arm">
+    <joint name="b_j1" value="0.3"/><joint name="b_j2" value="-0.7"/></group_state>
   <group_state name="home" group="b_arm"><joint name="b_j1" value="0.1"/><joint name="b_j2" value="0.2"/></group_state>
   <disable_collisions link1="a1" link2="base" reason="Adjacent"/>
 </robot>"""
@@ -203,7 +208,8 @@ XACRO = """<?xml version="1.0"?>
       <origin xyz="${x} 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
     <link name="${name}">
       <inertial><origin xyz="${l/2} 0 0"/><mass value="$(arg mass)"/>
-        <inertia ixx="0.001" iyy="${$(arg mass)*l*l/12}" izz="${$(arg mass)*l*l/12}" ixy="0" ixz="0" iyz="0"/></inertial>
+        <inertia ixx="0.001" iyy="${$(arg mass)*l*l/12}" izz="${$(arg mass)*l*l/12}"
+                 ixy="0" ixz="0" iyz="0"/></inertial>
       <visual><geometry><mesh filename="package://mypkg/meshes/seg.stl"/></geometry></visual>
     </link>
   </xacro:macro>

@@ -28,17 +28,17 @@ _ORIGINAL: Any = None
 _DEPTH = 0
 
 
-def _cached_load_models(urdf, locked_joints=None, package_dirs=None):
+def _cached_load_models(urdf, locked_joints=None, package_dirs=None, **chain: Any):
     path = str(urdf)
     try:
         st = os.stat(path)
         stamp: tuple = (st.st_mtime_ns, st.st_size)
     except OSError:
         stamp = ()
-    key = (path, stamp, repr(locked_joints), repr(package_dirs))
+    key = (path, stamp, repr(locked_joints), repr(package_dirs), repr(sorted(chain.items())))
     hit = _CACHE.get(key)
     if hit is None:
-        hit = _ORIGINAL(urdf, locked_joints=locked_joints, package_dirs=package_dirs)
+        hit = _ORIGINAL(urdf, locked_joints=locked_joints, package_dirs=package_dirs, **chain)
         if len(_CACHE) > 64:
             _CACHE.clear()
         _CACHE[key] = hit
@@ -48,6 +48,7 @@ def _cached_load_models(urdf, locked_joints=None, package_dirs=None):
         visual_model=hit.visual_model.copy(),
         missing_meshes=list(hit.missing_meshes),
         locked=dict(hit.locked),
+        links={name: inertia.copy() for name, inertia in hit.links.items()},
     )
 
 
