@@ -43,8 +43,10 @@ import pinocchio as pin
 from .robot import Robot
 from .sizing import (
     EFFORT_FRACTION,
+    LIMIT_MARGIN,
     PAPER_KP_PER_KG,
     VELOCITY_FRACTION,
+    check_circle,
     choose_start,
     describe_q,
     fair_gains,
@@ -147,6 +149,44 @@ def _choose_task(robot: Robot) -> list[str]:
     score = {c: max(sigma_min_of(J[list(c)]) for J in Js) for c in combos}
     c = max(combos, key=lambda k: score[k])
     return [names[c[0]], names[c[1]]]
+
+
+VERIFY_TRIES = 4
+"""Halvings of a redundant arm's circle that a simulated turn may ask for."""
+
+
+def simulated_limit_margin(config: dict[str, Any]) -> tuple[float, str] | None:
+    """Run NRFTC on ``config`` for one turn of its circle plus 0.5 s; the smallest distance to a joint limit.
+
+    A redundant arm's self-motion along the circle is dynamic (the null-space posture loop lags the task),
+    so the kinematic check of :func:`~nrftc.sizing.check_circle` does not bound it; one simulated turn does.
+
+    Returns:
+        ``(margin, joint)``: the smallest distance to a limit as a fraction of the joint's range [-] and the
+        joint; None when no joint has limits.
+    """
+    import copy
+
+    from .config import build_experiment
+    from .sizing import joint_angles
+
+    cfg = copy.deepcopy(config)
+    turn = 2 * math.pi / abs(cfg["trajectory"]["omega"])
+    cfg["sim"]["T"] = turn + 0.5
+    cfg["controllers"] = cfg["controllers"][:1]
+    exp = build_experiment(cfg)
+    robot = exp.robot
+    log = exp.simulate(exp.build_controllers()[0])
+    lo, hi = robot.q_lower, robot.q_upper
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    if robot.nq != robot.nv or not finite.any():
+        return None
+    ang = np.array([joint_angles(robot, q) for q in log.q])
+    span = np.where(finite, hi - lo, 1.0)
+    m = np.minimum(ang - lo, hi - ang) / span
+    m[:, ~finite] = np.inf
+    k = int(np.argmin(m.min(axis=0)))
+    return float(m[:, k].min()), robot.joint_names[k]
 
 
 def chain_notes(loaded) -> list[str]:
@@ -279,90 +319,108 @@ def default_config(
     radius0 = min(0.05, 0.1 * reach)
     omega = math.pi
     radius, path, shrink = size_circle(robot, q0, u, w, radius0, omega, famp, np.array(amp_dist), force_axes=f_axes)
-    radius = float(f"{radius:.4g}")
-    amplitude = [famp if i in f_axes else 0.0 for i in range(m)]
-    f_bar = [round(1.02 * a, 4) for a in amplitude]
-    gains = fair_gains(
-        robot,
-        q0,
-        path.qs,
-        force_rate=famp * 5.0,
-        dist_amplitude=np.array(amp_dist),
-        acc_bound=omega**2 * radius * 10,
-        force_axes=f_axes,
-    )
-    above = "above" if start.height >= 0 else "BELOW"
-    notes += [
-        f"start: {describe_q(robot, q0)}",
-        f"start: end effector at {np.round(p0.translation, 3).tolist()} m, {abs(start.height):.3f} m {above} the "
-        f"base plane; sigma_min(J) = {start.sigma_min:.3g} (regularized below {robot.sigma_threshold:g}); "
-        "best-conditioned of 400 seeded samples"
-        + (f" (no sample met: {', '.join(start.relaxed)})" if start.relaxed else ""),
-        f"trajectory: circle of radius {radius:g} m at pi rad/s (2 s a turn) in the {plane_name} plane, centred on "
-        f"the start; along it sigma_min(J) >= {path.sigma_min:.3g}, joint speeds <= "
-        f"{100 * path.velocity_ratio:.0f} % of the URDF limits (allowed {100 * VELOCITY_FRACTION:.0f} %), "
-        f"nominal torques <= {100 * path.effort_ratio:.0f} % of the effort limits (allowed "
-        f"{100 * EFFORT_FRACTION:.0f} %)" + (f"; {'; '.join(shrink)}" if shrink else ""),
-        f"human force: {famp:g} N sin(5 (t - 4)) on {[robot.task.axes[i] for i in f_axes]} from t = 4 s "
-        f"(min(5.5 N, 10 % of the arm's weight, 20 % of an effort limit "
-        f"as joint torque); smooth onset); f_bar = {[f_bar[i] for i in f_axes]} N",
-        f"disturbance: a_i sin(qdot_i) with a = {amp_dist} N m (1 rad/s^2 x D_ii(q0), at most 5 % of the effort limit)",
-        "controllers: NRFTC vs LSMC (eq. 32); 10 s, RK4 1 ms, control 1 kHz",
-        *_gain_notes(robot, gains),
-    ]
-    if path.problem:
-        notes.append(f"warning: even the radius {radius:g} m circle is a stretch: {path.problem}")
-    config: dict[str, Any] = {
-        "name": run_name(robot.name),
-        "robot": {"urdf": str(urdf), "ee_frame": ee_frame, "task": task, "inertia": inertia},
-        "trajectory": {
-            "type": "circle",
-            "centre": p0.translation.tolist(),
-            "radius": radius,
-            "omega": omega,
-            "phase": 0.0,
-            "plane": plane_name,
-        },
-        "start": {"q0": q0.tolist()},
-        "human_force": {
-            "type": "sinusoid",
-            "amplitude": amplitude,
-            "omega": 5.0,
-            "phase": [-5.0 * 4.0 if i in f_axes else 0.0 for i in range(m)],
-            "t_on": 4.0,
-            "Kf": 1.0,
-        },
-        "disturbance": {"type": "paper", "amplitudes": amp_dist},
-        "sim": {"T": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"},
-        "controllers": [
-            {
-                "name": "NRFTC",
-                "law": "nrftc",
-                "surface": "nfts",
-                "robust": "super_twisting",
-                "force_compensation": "bound",
-                "params": {"f_bar": f_bar, **gains.nrftc},
-            },
-            {"name": "LSMC", "law": "lsmc", "force_compensation": "none", "params": gains.lsmc},
-        ],
-    }
-    if loaded.shipped is None or locked_joints is not None:
-        config["robot"]["locked_joints"] = locks
-    if base is not None:
-        config["robot"]["chain"] = {"base": base}
-    if posture is not None:
-        config["robot"]["posture"] = posture
-    if srdf is not None:
-        config["robot"]["srdf"] = str(srdf)
-    if package_dirs:
-        config["robot"]["package_dirs"] = [str(d) for d in package_dirs]
-    if robot.task.rotational:
-        config["trajectory"]["orientation"] = {"type": "constant"}
-    if robot.is_redundant:
-        config["controllers"][0]["null_space"] = {"kp": NULL_SPACE_KP}
-        config["controllers"][1]["null_space"] = {"kp": NULL_SPACE_KP}
-        notes.append(
-            f"null space: posture PD (kp {NULL_SPACE_KP:g} /s^2, inertia-weighted, critically damped) toward q0 "
-            "for the redundant arm: stiff enough that the self-motion stays inside the joint limits"
+
+    def assemble(radius: float, path, shrink: list[str]) -> tuple[dict[str, Any], list[str]]:
+        """The config and its notes for a circle of ``radius`` [m] whose check is ``path``."""
+        radius = float(f"{radius:.4g}")
+        amplitude = [famp if i in f_axes else 0.0 for i in range(m)]
+        f_bar = [round(1.02 * a, 4) for a in amplitude]
+        gains = fair_gains(
+            robot,
+            q0,
+            path.qs,
+            force_rate=famp * 5.0,
+            dist_amplitude=np.array(amp_dist),
+            acc_bound=omega**2 * radius * 10,
+            force_axes=f_axes,
         )
-    return config, notes
+        above = "above" if start.height >= 0 else "BELOW"
+        tail = [
+            f"start: {describe_q(robot, q0)}",
+            f"start: end effector at {np.round(p0.translation, 3).tolist()} m, {abs(start.height):.3f} m {above} the "
+            f"base plane; sigma_min(J) = {start.sigma_min:.3g} (regularized below {robot.sigma_threshold:g}); "
+            "best-conditioned of 400 seeded samples"
+            + (f" (no sample met: {', '.join(start.relaxed)})" if start.relaxed else ""),
+            f"trajectory: circle of radius {radius:g} m at pi rad/s (2 s a turn) in the {plane_name} plane, centred on "
+            f"the start; along it sigma_min(J) >= {path.sigma_min:.3g}, joint speeds <= "
+            f"{100 * path.velocity_ratio:.0f} % of the URDF limits (allowed {100 * VELOCITY_FRACTION:.0f} %), "
+            f"nominal torques <= {100 * path.effort_ratio:.0f} % of the effort limits (allowed "
+            f"{100 * EFFORT_FRACTION:.0f} %)" + (f"; {'; '.join(shrink)}" if shrink else ""),
+            f"human force: {famp:g} N sin(5 (t - 4)) on {[robot.task.axes[i] for i in f_axes]} from t = 4 s "
+            f"(min(5.5 N, 10 % of the arm's weight, 20 % of an effort limit "
+            f"as joint torque); smooth onset); f_bar = {[f_bar[i] for i in f_axes]} N",
+            f"disturbance: a_i sin(qdot_i) with a = {amp_dist} N m (1 rad/s^2 x D_ii(q0), at most 5 % of the "
+            "effort limit)",
+            "controllers: NRFTC vs LSMC (eq. 32); 10 s, RK4 1 ms, control 1 kHz",
+            *_gain_notes(robot, gains),
+        ]
+        if path.problem:
+            tail.append(f"warning: even the radius {radius:g} m circle is a stretch: {path.problem}")
+        config: dict[str, Any] = {
+            "name": run_name(robot.name),
+            "robot": {"urdf": str(urdf), "ee_frame": ee_frame, "task": task, "inertia": inertia},
+            "trajectory": {
+                "type": "circle",
+                "centre": p0.translation.tolist(),
+                "radius": radius,
+                "omega": omega,
+                "phase": 0.0,
+                "plane": plane_name,
+            },
+            "start": {"q0": q0.tolist()},
+            "human_force": {
+                "type": "sinusoid",
+                "amplitude": amplitude,
+                "omega": 5.0,
+                "phase": [-5.0 * 4.0 if i in f_axes else 0.0 for i in range(m)],
+                "t_on": 4.0,
+                "Kf": 1.0,
+            },
+            "disturbance": {"type": "paper", "amplitudes": amp_dist},
+            "sim": {"T": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"},
+            "controllers": [
+                {
+                    "name": "NRFTC",
+                    "law": "nrftc",
+                    "surface": "nfts",
+                    "robust": "super_twisting",
+                    "force_compensation": "bound",
+                    "params": {"f_bar": f_bar, **gains.nrftc},
+                },
+                {"name": "LSMC", "law": "lsmc", "force_compensation": "none", "params": gains.lsmc},
+            ],
+        }
+        if loaded.shipped is None or locked_joints is not None:
+            config["robot"]["locked_joints"] = locks
+        if base is not None:
+            config["robot"]["chain"] = {"base": base}
+        if posture is not None:
+            config["robot"]["posture"] = posture
+        if srdf is not None:
+            config["robot"]["srdf"] = str(srdf)
+        if package_dirs:
+            config["robot"]["package_dirs"] = [str(d) for d in package_dirs]
+        if robot.task.rotational:
+            config["trajectory"]["orientation"] = {"type": "constant"}
+        if robot.is_redundant:
+            config["controllers"][0]["null_space"] = {"kp": NULL_SPACE_KP}
+            config["controllers"][1]["null_space"] = {"kp": NULL_SPACE_KP}
+            tail.append(
+                f"null space: posture PD (kp {NULL_SPACE_KP:g} /s^2, inertia-weighted, critically damped) toward q0 "
+                "for the redundant arm: stiff enough that the self-motion stays inside the joint limits"
+            )
+        return config, tail
+
+    config, tail = assemble(radius, path, shrink)
+    for _ in range(VERIFY_TRIES if robot.is_redundant else 0):
+        worst = simulated_limit_margin(config)
+        if worst is None or worst[0] >= LIMIT_MARGIN:
+            break
+        shrink.append(
+            f"radius {radius:.3g} m refused: in a simulated turn joint {worst[1]} comes within "
+            f"{100 * max(worst[0], 0):.1f} % of its range of a limit (the redundant arm's self-motion)"
+        )
+        radius *= 0.5
+        path = check_circle(robot, q0, u, w, radius, omega, famp, np.array(amp_dist), force_axes=f_axes)
+        config, tail = assemble(radius, path, shrink)
+    return config, notes + tail

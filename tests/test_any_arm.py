@@ -30,8 +30,6 @@ PICKED = {
     "human_description/robots/human.urdf": "right_hand",
     "a1_description/urdf/a1.urdf": "RR_foot",
 }
-# known: on iCub the default run's transient drives l_wrist_pitch past its limit (see docs/any_arm.md)
-LIMIT_KNOWN = {"icub_description/robots/icub.urdf", "icub_description/robots/icub_reduced.urdf"}
 
 FILES = [str(p.relative_to(any_arm.robots_folder())) for p in any_arm.corpus()]
 
@@ -70,8 +68,7 @@ def test_every_shipped_urdf_runs_or_says_why(corpus_rows, file):
     assert row.code == 0, row.message
     assert set(row.joints) <= set(_chain_joints(file, None))
     assert row.error < 1e-3, f"NRFTC max |e| after the transient {row.error:.3g} m"
-    if file not in LIMIT_KNOWN:
-        assert row.violations == 0
+    assert row.violations == 0
 
 
 @pytest.mark.parametrize(("file", "tip"), PICKED.items())
