@@ -15,6 +15,7 @@ thin after, and the desired trace on top, so no curve hides another; legends sit
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -109,6 +110,32 @@ def _unit(axis: str, kind: str) -> str:
     return {"pos": "rad" if rot else "m", "vel": "rad/s" if rot else "m/s", "force": "N m" if rot else "N"}[kind]
 
 
+PLANAR = 1e-3
+"""A path is planar when its third principal spread is below this fraction of its first [-]."""
+
+
+def path_planes(p: np.ndarray) -> list[tuple[int, int]]:
+    """The world-axis pairs a path (k, 3) [m] is drawn on: its own plane when that is a world plane
+    (normal within 1 degree of a world axis), else the two projections that carry most of its spread.
+
+    Returns:
+        One ``(i, j)`` pair of world axes (0 = x, 1 = y, 2 = z) for a planar path, two for a 3-D one.
+    """
+    P = np.asarray(p, dtype=float) - np.mean(p, axis=0)
+    spread = P.std(axis=0)
+    if not np.any(spread > 0):
+        return [(0, 1)]
+    _, sv, vt = np.linalg.svd(P, full_matrices=False)
+    normal = np.abs(vt[-1])
+    if sv[-1] <= PLANAR * sv[0] and normal.max() >= math.cos(math.radians(1.0)):
+        i, j = sorted(k for k in range(3) if k != int(np.argmax(normal)))
+        return [(i, j)]
+    order = [int(k) for k in np.argsort(-spread, kind="stable")]
+    if spread[order[2]] <= PLANAR * spread[order[0]]:  # flat along a world axis, tilted inside the other two
+        return [tuple(sorted(order[:2]))]  # type: ignore[list-item]
+    return [tuple(sorted((order[0], order[1]))), tuple(sorted((order[0], order[2])))]  # type: ignore[list-item]
+
+
 def write_figures(
     logs: dict, axes: tuple[str, ...], out_dir: Path, *, transient: float = 2.0, t_force_on: float | None = None
 ) -> list[Path]:
@@ -193,30 +220,26 @@ def write_figures(
 
     per_axis("fig5_control.png", "Task-space control input Fx (cf. paper Fig. 5)", lambda lg: lg.Fx, "force")
 
-    # Fig. 6: path in the plane of the first two translational axes
-    lin = [i for i, a in enumerate(axes) if not a.startswith("r")]
-    fig, ax = plt.subplots(figsize=(6, 6))
-    if len(lin) >= 2:
-        i, j = lin[0], lin[1]
-        xy = {name: (logs[name].x[:, i], logs[name].x[:, j]) for name in names}
-        des = (first.xd[:, i], first.xd[:, j])
-        ax.set_xlabel(f"{axes[i]} [m]")
-        ax.set_ylabel(f"{axes[j]} [m]")
-    else:
-        xy = {name: (logs[name].p_ee[:, 0], logs[name].p_ee[:, 1]) for name in names}
-        des = (first.p_des[:, 0], first.p_des[:, 1])
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-    for k, name in enumerate(names):
-        ax.plot(*xy[name], label=name, **_style(k))
-        if _stopped(logs[name]):
-            ax.plot(xy[name][0][-1], xy[name][1][-1], "x", color=f"C{k}", ms=9, mew=2, label=f"{name} stopped here")
-    # the desired path on top, thin and dashed: visible even where the actual paths lie on it
-    ax.plot(*des, color="k", ls=(0, (4, 3)), lw=1.1, label="desired", zorder=5)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best", framealpha=0.8)
-    ax.set_title("Path in the task plane (cf. paper Fig. 6)")
+    # Fig. 6: the path in its own plane (two projections for a 3-D path), on the world axes it spans
+    panels = path_planes(first.p_des)
+    fig, axs = plt.subplots(1, len(panels), figsize=(6 * len(panels), 6), squeeze=False)
+    world = "xyz"
+    for ax, (i, j) in zip(axs[0], panels):
+        for k, name in enumerate(names):
+            lg = logs[name]
+            ax.plot(lg.p_ee[:, i], lg.p_ee[:, j], label=name, **_style(k))
+            if _stopped(lg):
+                ax.plot(lg.p_ee[-1, i], lg.p_ee[-1, j], "x", color=f"C{k}", ms=9, mew=2, label=f"{name} stopped here")
+        # the desired path on top, thin and dashed: visible even where the actual paths lie on it
+        ax.plot(first.p_des[:, i], first.p_des[:, j], color="k", ls=(0, (4, 3)), lw=1.1, label="desired", zorder=5)
+        ax.set_xlabel(f"world {world[i]} [m]")
+        ax.set_ylabel(f"world {world[j]} [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best", framealpha=0.8)
+    plane = " and ".join(world[i] + world[j] for i, j in panels)
+    kind = "plane" if len(panels) == 1 else "projections"
+    fig.suptitle(f"End-effector path, world {plane} {kind} (cf. paper Fig. 6)")
     fig.tight_layout()
     p = out_dir / "fig6_path.png"
     _save(fig, p)

@@ -88,7 +88,7 @@ def run_one(path: str, tip: str | None = None, t_end: float = T) -> Row:
         ]
         if code != 0:
             msg = [ln for ln in err.getvalue().splitlines() if ln.strip()]
-            row.message = msg[-1] if msg else "(no message)"
+            row.message = (msg[-1] if msg else "(no message)").replace(str(robots_folder()) + os.sep, "")
             return row
         cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
         metrics = json.loads((run_dir / "metrics.json").read_text())
