@@ -160,7 +160,8 @@ def resolve_urdf(urdf: str | os.PathLike) -> tuple[Path, ShippedRobot | None]:
     """Find the URDF file for a path or a shipped robot name.
 
     Args:
-        urdf: a file path, or a name of :data:`SHIPPED_ROBOTS`.
+        urdf: a file path, a path inside example-robot-data's ``robots/`` folder
+            (``talos_data/robots/talos_reduced.urdf``), or a name of :data:`SHIPPED_ROBOTS`.
 
     Returns:
         The absolute file path and the shipped-robot entry (None for a path).
@@ -187,7 +188,11 @@ def resolve_urdf(urdf: str | os.PathLike) -> tuple[Path, ShippedRobot | None]:
             raise URDFError(name, "is a folder, not a URDF file")
         if p.exists():
             raise URDFError(name, "not a regular file: a URDF must be a regular file")
-        raise URDFError(name, "no such file")
+        share = example_robot_data_share()
+        shipped_file = share / "example-robot-data" / "robots" / name if share and not p.is_absolute() else None
+        if shipped_file is not None and shipped_file.is_file():  # a path inside example-robot-data's robots/
+            return shipped_file.resolve(), None
+        raise URDFError(name, "no such file (nor in example-robot-data's robots/ folder)")
     raise RobotNotFound(name, sorted(SHIPPED_ROBOTS))
 
 
