@@ -250,3 +250,62 @@ def test_xacro_that_needs_ros_is_a_one_line_error(tmp_path):
     bad.write_text(XACRO.replace('<xacro:seg name="l1" parent="base" x="0"/>', '<xacro:nosuch name="l1"/>'))
     with pytest.raises(URDFError, match=r"bad\.xacro: xacro could not expand it: .*nosuch"):
         nrftc.load_robot(bad, task="xy")
+
+
+def test_inspect_reports_the_tree_the_chain_and_the_run_line(twin, tmp_path, capsys):
+    import json
+
+    from nrftc.cli import main
+
+    (tmp_path / "twin.srdf").write_text(SRDF)
+    assert main(["inspect", str(twin), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [j["name"] for j in report["joints"]] == ["a_j1", "a_j2", "b_j1", "b_j2"]
+    assert report["joints"][0]["type"] == "revolute" and report["joints"][0]["upper"] == 3.0
+    assert {c["frame"] for c in report["candidates"]} == {"a_tool0", "b_tool0"}
+    run = report["run"]
+    assert run["tip"] == "a_tool0" and run["controlled"] == ["a_j1", "a_j2"]
+    assert run["locked"] == {"b_j1": 0.1, "b_j2": 0.2} and run["command"].startswith("nrftc run --urdf ")
+    assert report["srdf"]["postures"] == ["folded", "home"]
+    assert main(["inspect", str(twin), "--ee-frame", "b_tool0"]) == 0
+    text = capsys.readouterr().out
+    assert "chain: base -> b_tool0, 2 controlled joints: b_j1, b_j2" in text and "--ee-frame b_tool0" in text
+
+
+def test_inspect_of_a_file_without_a_chain_says_why(tmp_path, capsys):
+    from nrftc.cli import main
+
+    p = tmp_path / "rotor.urdf"
+    p.write_text(
+        '<robot name="r"><link name="b"/><link name="p"><inertial><mass value="0.1"/>'
+        '<inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="spin" type="continuous"><parent link="b"/><child link="p"/><axis xyz="0 0 1"/></joint></robot>'
+    )
+    assert main(["inspect", str(p)]) == 2
+    out = capsys.readouterr().out
+    assert "spin (continuous, after universe)" in out
+    assert "default run: cannot start: " in out and "no chain of 2 moving joints" in out
+    assert main(["run", "--urdf", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "no chain of 2 moving joints to control" in err
+
+
+def test_config_chain_keys_and_their_errors(twin, tmp_path):
+    from nrftc.config import build_experiment
+    from nrftc.defaults import default_config
+    from nrftc.exceptions import ConfigError
+
+    cfg, notes = default_config(str(twin), "b_tool0")
+    assert any(n.startswith("chain: base -> b_tool0") for n in notes)
+    exp = build_experiment(cfg)
+    assert exp.robot.joint_names == ["b_j1", "b_j2"]
+    cfg["robot"]["chain"] = {"base": "b9"}
+    with pytest.raises(ConfigError, match=r"robot\.chain\.base.*unknown base link 'b9'.*did you mean 'b1'"):
+        build_experiment(cfg)
+    cfg["robot"]["chain"] = {"tip": "a_tool0"}
+    with pytest.raises(ConfigError, match=r"robot\.chain\.tip.*differs from robot\.ee_frame 'b_tool0'"):
+        build_experiment(cfg)
+    cfg["robot"]["chain"] = {}
+    cfg["robot"]["inertia"] = "loose"
+    with pytest.raises(ConfigError, match=r"robot\.inertia.*expected one of repair, strict, as_is"):
+        build_experiment(cfg)
