@@ -57,7 +57,34 @@ from .sizing import (
 from .task_dynamics import sigma_min_of
 
 NULL_SPACE_KP = 100.0
-"""Null-space posture stiffness of the defaults [1/s^2] (natural frequency 10 rad/s, above the circle's pi)."""
+"""Least null-space posture stiffness of the defaults [1/s^2] (natural frequency 10 rad/s, above the circle's pi)."""
+NULL_SPACE_KP_MAX = 1000.0
+"""Largest default null-space stiffness [1/s^2] (32 rad/s; stiffer couples into the task at a 1 kHz loop)."""
+NULL_SPACE_DRIFT = 0.1
+"""Posture drift the default null-space stiffness allows under the joint disturbance [rad]."""
+
+
+def null_space_kp(robot: Robot, q0: np.ndarray, dist_amplitude: np.ndarray) -> tuple[float, float]:
+    """The default null-space posture stiffness [1/s^2] for a redundant arm, and the bound it is sized on.
+
+    The joint disturbance ``|tau_d| <= a`` (nv,) [N m] accelerates the self-motion by ``N D^-1 tau_d``
+    (``N = I - Jbar J``); only the posture PD resists it, and a PD of stiffness kp driven at an acceleration
+    A moves by about A / (2 kp) (measured on Tiago's arm). So ``kp = A_max / (2 drift)`` with drift
+    :data:`NULL_SPACE_DRIFT`, clipped to [:data:`NULL_SPACE_KP`, :data:`NULL_SPACE_KP_MAX`].
+
+    Returns:
+        ``(kp [1/s^2], A_max [rad/s^2])``, A_max the largest bound of ``|N D^-1| a`` over the joints at q0.
+    """
+    data = robot.model.createData()
+    D = pin.crba(robot.model, data, q0)
+    D = np.triu(D) + np.triu(D, 1).T
+    J = robot.jacobian6(q0)[robot.task.rows]
+    Di = np.linalg.inv(D)
+    Jbar = Di @ J.T @ np.linalg.inv(J @ Di @ J.T)
+    N = np.eye(robot.nv) - Jbar @ J
+    a_null = float(np.max(np.abs(N @ Di) @ np.abs(dist_amplitude)))
+    kp = min(max(a_null / (2 * NULL_SPACE_DRIFT), NULL_SPACE_KP), NULL_SPACE_KP_MAX)
+    return float(f"{kp:.3g}"), a_null
 
 
 PAPER_LENGTHS = (0.5, 0.5)  # [m], urdf/two_link_planar.urdf (urdf/README.md)
@@ -403,18 +430,27 @@ def default_config(
         if robot.task.rotational:
             config["trajectory"]["orientation"] = {"type": "constant"}
         if robot.is_redundant:
-            config["controllers"][0]["null_space"] = {"kp": NULL_SPACE_KP}
-            config["controllers"][1]["null_space"] = {"kp": NULL_SPACE_KP}
+            kp, a_null = null_space_kp(robot, q0, np.array(amp_dist))
+            config["controllers"][0]["null_space"] = {"kp": kp}
+            config["controllers"][1]["null_space"] = {"kp": kp}
             tail.append(
-                f"null space: posture PD (kp {NULL_SPACE_KP:g} /s^2, inertia-weighted, critically damped) toward q0 "
-                "for the redundant arm: stiff enough that the self-motion stays inside the joint limits"
+                f"null space: posture PD (kp {kp:g} /s^2, inertia-weighted, critically damped) toward q0 for the "
+                f"redundant arm: the disturbance's null-space acceleration (up to {a_null:.3g} rad/s^2) moves the "
+                f"posture by about {NULL_SPACE_DRIFT:g} rad at most (kp = {1 / NULL_SPACE_DRIFT:g} x that / 2, "
+                f"within [{NULL_SPACE_KP:g}, {NULL_SPACE_KP_MAX:g}])"
             )
         return config, tail
 
     config, tail = assemble(radius, path, shrink)
-    for _ in range(VERIFY_TRIES if robot.is_redundant else 0):
+    for attempt in range(VERIFY_TRIES + 1 if robot.is_redundant else 0):
         worst = simulated_limit_margin(config)
         if worst is None or worst[0] >= LIMIT_MARGIN:
+            break
+        if attempt == VERIFY_TRIES:
+            tail.append(
+                f"warning: in a simulated turn joint {worst[1]} still comes within {100 * max(worst[0], 0):.1f} % "
+                "of its range of a limit; pick another start (start.q0) or a smaller trajectory"
+            )
             break
         shrink.append(
             f"radius {radius:.3g} m refused: in a simulated turn joint {worst[1]} comes within "
