@@ -1,4 +1,4 @@
-"""The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``.
+"""The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``, ``sweep``, ``tune``.
 
 Exit codes: 0 success, 2 bad input (config, URDF, arguments, an output location
 found unwritable before the run), 1 a run failed (a controller stopped early, an
@@ -83,6 +83,7 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML replay instead of playing")
     v.add_argument("--incomplete", action="store_true", help="show the finished controllers of an incomplete run")
     _add_sweep_parser(sub)
+    _add_tune_parser(sub)
     return p
 
 
@@ -308,6 +309,42 @@ def _cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+# --- nrftc tune (issue 22): parser and handler ---------------------------------------------------------------------
+def _add_tune_parser(sub) -> None:
+    t = sub.add_parser("tune", help="tune a controller's gains over plant scenarios (Optuna on the sweep engine)")
+    t.add_argument("tune", help="tune YAML (e.g. configs/tune/paper_light_arm.yaml)")
+    t.add_argument("--out", help="output folder (default runs/tune/<name>)")
+    t.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    t.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT (starts nothing)")
+    t.add_argument("--resume", action="store_true", help="continue the study in the output folder")
+    t.add_argument("--force", action="store_true", help="start over in a folder that holds a previous tune")
+    t.add_argument("--trials", type=int, help="finished trials to reach (default: the file's trials)")
+    t.add_argument("--seed", type=int, help="the sampler's seed (default: the file's seed)")
+    t.add_argument("--pick", metavar="knee|N", help="pareto: the front point best.yaml takes (default: knee)")
+    t.add_argument("--yes", action="store_true", help="allow a budget over the run limit")
+    t.add_argument("--quiet", action="store_true", help="no line per trial, only errors and the folder")
+
+
+def _cmd_tune(args) -> int:
+    from .tune import run_tune
+
+    if args.workers is not None and args.workers < 1:
+        raise _BadArgs(f"--workers {args.workers}: expected at least 1")
+    echo = (lambda msg: None) if args.quiet else (lambda msg: print(msg, flush=True))
+    result = run_tune(
+        args.tune, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume, force=args.force,
+        trials=args.trials, seed=args.seed, yes=args.yes, pick=args.pick, echo=echo,
+    )  # fmt: skip
+    best = (
+        "no trial completed"
+        if result.best is None
+        else f"best trial {result.best}: "
+        + ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in result.best_params.items())
+    )
+    print(f"results: {result.out_dir} ({result.status}: {result.n_trials} trials, {result.n_pruned} pruned; {best})")
+    return EXIT_OK
+
+
 # --- end of nrftc sweep --------------------------------------------------------------------------------------------
 
 
@@ -346,7 +383,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_BAD_INPUT
-    handlers = {"run": _cmd_run, "check": _cmd_check, "list": _cmd_list, "view": _cmd_view, "sweep": _cmd_sweep}
+    handlers = {
+        "run": _cmd_run,
+        "check": _cmd_check,
+        "list": _cmd_list,
+        "view": _cmd_view,
+        "sweep": _cmd_sweep,
+        "tune": _cmd_tune,
+    }
     try:
         with _stop_signals():
             return handlers[args.command](args)

@@ -66,6 +66,7 @@ PER_AXIS_METRICS = (
     "settling_time",
     "chattering_tv",
     "chattering_hf",
+    "chattering_ap",
 )
 #: metrics with one value per run (column name as here)
 SCALAR_METRICS = (
@@ -77,6 +78,7 @@ SCALAR_METRICS = (
     "joint_limit_violations",
     "orientation_error_max_after",
     "position_error_max_after",
+    "max_abs_tau",
 )
 
 

@@ -88,6 +88,8 @@ def worker_name() -> str:
 def flatten_metrics(mt: Mapping[str, Any], axes: Sequence[str]) -> dict[str, float]:
     """Metrics dict -> flat columns: ``rms.x``, ``max_abs_after.y``, ``effort.rms``, ``sigma_min``, ...
 
+    ``max_abs_tau`` is the largest |tau| over the joints [N m]; ``max_abs_tau.<i>`` that of joint index i.
+
     A metric that does not apply (a run stopped before two samples, ``settling_time`` never
     reached) is NaN.
     """
@@ -103,6 +105,10 @@ def flatten_metrics(mt: Mapping[str, Any], axes: Sequence[str]) -> dict[str, flo
         out[name] = float(mt[name]) if name in mt else math.nan
     for name in ("torque_saturated_steps", "regularized_steps", "joint_limit_violations"):
         out[name] = float(mt[name]) if name in mt else math.nan
+    tau = mt.get("max_abs_tau")  # per joint [N m]: the largest over the joints, and each as max_abs_tau.<index>
+    out["max_abs_tau"] = float(max(tau)) if isinstance(tau, list) and tau else math.nan
+    for i, v in enumerate(tau if isinstance(tau, list) else []):
+        out[f"max_abs_tau.{i}"] = float(v)
     return out
 
 

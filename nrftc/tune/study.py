@@ -1,0 +1,328 @@
+"""``nrftc.run_tune``: an Optuna study whose trials run on Dask through the sweep engine's worker.
+
+The study lives in ``study.journal`` (Optuna's JournalStorage on a file) in the output folder, so
+``resume`` continues it: a finished trial (complete or pruned) is never rerun, and a trial that was
+in flight when the run stopped is marked failed and does not count. The driver asks ``batch``
+trials, validates each one's scenario configs (an invalid parameter combination, or a broken
+parameter constraint such as ``k2 > L``, prunes the trial before anything runs), submits every
+scenario as one Dask task (:func:`nrftc.sweep.worker.run_batch`, the function sweeps run), and tells
+the trials in trial-number order once their batch is done. The sampler is re-seeded from
+``(seed, trials so far)`` before each batch, so the same tune file and seed give the same trials
+whatever the number of workers, and a killed worker only delays a task (Dask reruns it; the driver
+counts each trial once).
+
+The output folder (default ``runs/tune/<name>``): ``tune.yaml`` (the tune as resolved), ``run.json``
+(the manifest; see :mod:`nrftc.manifest`), ``study.journal``, ``shards/`` while running, then
+``trials.parquet``, ``best.yaml``, ``report.md`` and ``figures/`` (:mod:`nrftc.tune.outputs`).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import ConfigError, NrftcError, closest
+from ..sweep.execute import _Starter
+from ..sweep.points import config_hash
+from ..sweep.worker import robot_cache
+from .objective import TheoryStart, param_overrides, theory_start
+from .spec import TuneError, TuneSpec, check_budget, load_tune, parse_tune
+
+JOURNAL = "study.journal"
+STATE_KEY = "nrftc"
+
+
+class TuneDirExists(NrftcError, FileExistsError):
+    """The output folder holds a study and neither ``resume`` nor ``force`` was given (or it is another tune's)."""
+
+
+@dataclass
+class TuneResult:
+    """What :func:`run_tune` did.
+
+    Attributes:
+        out_dir: the output folder; status: ``complete``, ``interrupted`` or ``failed``.
+        n_trials: finished trials (complete + pruned) in the study; n_run: trials finished now;
+        n_pruned: pruned trials in the study; n_failed: trials that failed (in flight when stopped).
+        best: the best trial's number (None if none completed); best_params, best_value.
+        files: the outputs written.
+        messages: tasks Dask gave up on.
+    """
+
+    out_dir: Path
+    status: str
+    n_trials: int = 0
+    n_run: int = 0
+    n_pruned: int = 0
+    n_failed: int = 0
+    best: int | None = None
+    best_params: dict[str, Any] = field(default_factory=dict)
+    best_value: list[float] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+    messages: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Setup:
+    """A tune ready to run: the base experiment checked, scenarios resolved to override lists.
+
+    Attributes:
+        spec: the tune; index: the tuned controller's index in the base config; names: the controllers.
+        base_params: the tuned controller's resolved params; task_axes; effort: URDF effort limits (nv,) [N m].
+        base_set: the overrides of ``set`` (with the URDF copy of its ``urdf.mass`` keys).
+        scenario_ov: scenario name -> overrides after the base config (set, URDF copy, scenario's own).
+        theory: the theory start (None if the tuned controller has no k1, k2).
+        job: what every Dask task shares (see :func:`nrftc.sweep.worker.run_batch`).
+    """
+
+    spec: TuneSpec
+    index: int
+    names: list[str]
+    base_params: dict[str, Any]
+    task_axes: tuple[str, ...]
+    effort: list[float]
+    base_set: list[str]
+    scenario_ov: dict[str, list[str]]
+    theory: TheoryStart | None
+    job: dict[str, Any]
+
+
+def _variant(spec: TuneSpec, edits: Mapping[str, float], sets: list[str], folder: Path) -> list[str]:
+    """``robot.urdf=<copy>`` for ``urdf.mass`` edits (a URDF copy in ``folder``), or []."""
+    from ..config import apply_overrides
+    from ..sweep.points import _resolve_urdf_file
+    from ..sweep.spec import format_override
+    from ..sweep.urdf_variants import masses_for, write_variant
+
+    if not edits:
+        return []
+    urdf = _resolve_urdf_file(apply_overrides(spec.base_config, sets), spec.base_dir)
+    try:
+        path = write_variant(urdf, masses_for(urdf, dict(edits)), folder)
+    except ConfigError as err:
+        raise TuneError(err.path, err.value, err.expected, spec.source) from err
+    return [format_override("robot.urdf", str(path))]
+
+
+def trial_config(setup: Setup, scenario: str | None, params: Mapping[str, Any]) -> dict:
+    """The experiment config of one scenario of a trial (None: the base with ``set``, no scenario): overrides
+    applied, only the tuned controller kept."""
+    from ..config import apply_overrides
+
+    ov = setup.base_set if scenario is None else setup.scenario_ov[scenario]
+    cfg = apply_overrides(setup.spec.base_config, [*ov, *param_overrides(setup.index, params)])
+    cfg["controllers"] = [cfg["controllers"][setup.index]]
+    return cfg
+
+
+def prepare(spec: TuneSpec, folder: Path) -> Setup:
+    """Build the base experiment, check the controller and params, resolve the scenarios (URDF copies in ``folder``).
+
+    Raises:
+        TuneError / ConfigError: an unknown controller or param (with the closest name), a bad scenario.
+    """
+    from ..config import apply_overrides, build_experiment
+
+    base_set = [*spec.set, *_variant(spec, spec.set_urdf, spec.set, folder)]
+    try:
+        exp = build_experiment(apply_overrides(spec.base_config, base_set), spec.base_source, spec.base_dir)
+    except ConfigError as err:
+        raise TuneError(f"set ({err.path})", err.value, err.expected, spec.source) from err
+    names = [n for n, _ in exp.controller_specs]
+    if spec.controller not in names:
+        best = closest(spec.controller, names)
+        hint = f" (did you mean {best[0]!r}?)" if best else ""
+        raise TuneError(
+            "controller",
+            spec.controller,
+            f"no such controller in the base{hint}; controllers: {', '.join(names)}",
+            spec.source,
+        )
+    index = names.index(spec.controller)
+    resolved = exp.resolved["controllers"][index].get("params", {})
+    for p in spec.params:
+        if p.name not in resolved:
+            best = closest(p.name, list(resolved))
+            hint = f" (did you mean {best[0]!r}?)" if best else ""
+            raise TuneError(
+                f"params.{p.name}",
+                [p.low, p.high],
+                f"{spec.controller} has no param {p.name!r}{hint}; its params: {', '.join(resolved)}",
+                spec.source,
+            )
+    scen: dict[str, list[str]] = {}
+    for s in spec.scenarios:
+        edits = {**spec.set_urdf, **dict(s.urdf_edits)}
+        urdf = _variant(spec, edits, spec.set, folder) if s.urdf_edits else []
+        scen[s.name] = [*base_set, *s.overrides, *urdf]
+    theory = None
+    tuned = {p.name for p in spec.params}
+    if {"k1", "k2"} & tuned or any(c.rhs == "L" for c in spec.constraints):
+        theory = theory_start(exp)
+    job = {
+        "base_source": spec.base_source,
+        "base_dir": str(spec.base_dir),
+        "selected": [spec.controller],
+        "task_axes": list(exp.robot.task.axes),
+        "success": {},
+    }
+    eff = [float(e) for e in exp.robot.effort_limit]
+    setup = Setup(spec, index, names, dict(resolved), tuple(exp.robot.task.axes), eff, base_set, scen, theory, job)
+    base_vals = {p.name: _plain(resolved[p.name]) for p in spec.params}
+    with robot_cache():  # every scenario builds with the base gains: a bad scenario fails here, before any trial
+        for s in spec.scenarios:
+            try:
+                build_experiment(trial_config(setup, s.name, base_vals), spec.base_source, spec.base_dir)
+            except ConfigError as err:
+                raise TuneError(f"scenario {s.name!r}", err.value, str(err), spec.source) from err
+    return setup
+
+
+def _plain(v: Any) -> Any:
+    import numpy as np
+
+    a = np.asarray(v)
+    if a.ndim and a.size and np.all(a == a.flat[0]):
+        return a.flat[0].item()
+    return a.tolist() if a.ndim else a.item()
+
+
+def start_params(setup: Setup) -> list[tuple[str, dict[str, Any]]]:
+    """The enqueued first trials: ``("theory", params)`` and ``("base", params)``, clipped to the bounds.
+
+    Only scalar base values of the tuned params are enqueued (a per-axis base value is skipped).
+    """
+    spec = setup.spec
+    out = []
+    base = {p.name: _plain(setup.base_params[p.name]) for p in spec.params}
+    for kind in spec.start:
+        vals = dict(base)
+        if kind == "theory":
+            if setup.theory is None:
+                continue
+            vals.update({k: v for k, v in (("k1", setup.theory.k1), ("k2", setup.theory.k2)) if k in vals})
+        if any(isinstance(v, list) for v in vals.values()):
+            continue
+        clipped = {}
+        for p in spec.params:
+            v = min(max(float(vals[p.name]), p.low), p.high)
+            clipped[p.name] = round(v) if p.integer else v
+        if all(clipped != c for _, c in out):
+            out.append((kind, clipped))
+    return out
+
+
+def make_sampler(spec: TuneSpec, seed: int):
+    """The Optuna sampler of ``spec.sampler`` seeded with ``seed``."""
+    import optuna
+
+    if spec.sampler == "cmaes":
+        return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=1, warn_independent_sampling=False)
+    if spec.sampler == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    if spec.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(4, spec.batch))
+    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=min(10, max(2, spec.trials // 4)), multivariate=True)
+
+
+def distributions(spec: TuneSpec) -> dict[str, Any]:
+    """Optuna distributions of the tuned params."""
+    from optuna.distributions import FloatDistribution, IntDistribution
+
+    out: dict[str, Any] = {}
+    for p in spec.params:
+        if p.integer:
+            out[p.name] = IntDistribution(int(p.low), int(p.high), log=p.log, step=p.step)
+        else:
+            out[p.name] = FloatDistribution(p.low, p.high, log=p.log)
+    return out
+
+
+def _batch_seed(seed: int, n: int) -> int:
+    import numpy as np
+
+    return int(np.random.SeedSequence([seed, n]).generate_state(1)[0])
+
+
+def _fingerprint(spec: TuneSpec) -> str:
+    """Hash of what defines the study (everything but the trial budget)."""
+    raw = {k: v for k, v in spec.raw.items() if k not in ("trials", "description")}
+    return config_hash({"raw": raw, "base": spec.base_config})
+
+
+def run_tune(
+    tune: str | os.PathLike | Mapping | TuneSpec,
+    out_dir: str | os.PathLike | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    force: bool = False,
+    trials: int | None = None,
+    seed: int | None = None,
+    yes: bool = False,
+    pick: str | None = None,
+    echo: Callable[[str], None] | None = None,
+) -> TuneResult:
+    """Run (or continue) a tuning study (see the module docstring and :mod:`nrftc.tune.spec` for the file).
+
+    Args:
+        tune: a tune file, its parsed mapping, or a :class:`~nrftc.tune.spec.TuneSpec`.
+        out_dir: the output folder (default ``runs/tune/<name>``).
+        workers: local worker processes (default: one per core); ignored with ``scheduler``.
+        scheduler: address of a running Dask scheduler (``tcp://HOST:PORT``).
+        resume: continue the study in ``out_dir`` (finished trials are kept, not rerun).
+        force: start over in a folder that holds a previous tune (only the files its manifest lists go).
+        trials: finished trials to reach (default: the file's ``trials``).
+        seed: the sampler seed (default: the file's ``seed``).
+        yes: allow a budget over :data:`~nrftc.tune.spec.RUN_LIMIT` runs.
+        pick: pareto only: ``knee`` or a trial number for ``best.yaml`` (default: the file's ``objective.pick``).
+        echo: callable for one line per finished trial and other messages (default: none).
+
+    Returns:
+        :class:`TuneResult`.
+
+    Raises:
+        TuneError / ConfigError: a bad tune file, before any trial. SchedulerUnreachable: ``scheduler``
+        does not answer. TuneDirExists: the folder holds a study and neither ``resume`` nor ``force``.
+        KeyboardInterrupt / Terminated: after the study, table and report are saved (status ``interrupted``).
+    """
+    import dataclasses
+
+    say = echo or (lambda msg: None)
+    if isinstance(tune, TuneSpec):
+        spec = tune
+    elif isinstance(tune, Mapping):
+        spec = parse_tune(tune)
+    else:
+        spec = load_tune(tune)
+    if seed is not None:
+        if seed < 0:
+            raise TuneError("--seed", seed, "expected an integer >= 0", spec.source)
+        spec = dataclasses.replace(spec, seed=int(seed))
+    target = spec.trials if trials is None else int(trials)
+    if target < 1:
+        raise TuneError("--trials", trials, "expected at least 1", spec.source)
+    check_budget(spec, target, yes)
+    if pick is not None and pick != "knee" and not pick.isdigit():
+        raise TuneError("--pick", pick, "expected knee or a trial number", spec.source)
+    out = Path(out_dir) if out_dir is not None else Path("runs") / "tune" / spec.name
+    from .driver import open_folder
+
+    folder = open_folder(spec, out, resume, force, _fingerprint(spec))
+    remote = None
+    try:
+        setup = prepare(spec, out / "urdf")
+        remote = _Starter(scheduler, workers)
+        from .driver import drive
+
+        return drive(setup, folder, remote, target, pick, say, scheduler)
+    finally:
+        if remote is not None:
+            remote.discard()
+
+
+__all__ = ["JOURNAL", "Setup", "TuneDirExists", "TuneResult", "prepare", "run_tune", "start_params", "trial_config"]
