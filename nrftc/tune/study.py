@@ -118,8 +118,10 @@ def trial_config(setup: Setup, scenario: str | None, params: Mapping[str, Any]) 
     return cfg
 
 
-def prepare(spec: TuneSpec, folder: Path) -> Setup:
+def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None) -> Setup:
     """Build the base experiment, check the controller and params, resolve the scenarios (URDF copies in ``folder``).
+
+    ``theory``: the theory start already computed (default: computed here when k1/k2 are tuned or ``L`` is used).
 
     Raises:
         TuneError / ConfigError: an unknown controller or param (with the closest name), a bad scenario.
@@ -158,9 +160,8 @@ def prepare(spec: TuneSpec, folder: Path) -> Setup:
         edits = {**spec.set_urdf, **dict(s.urdf_edits)}
         urdf = _variant(spec, edits, spec.set, folder) if s.urdf_edits else []
         scen[s.name] = [*base_set, *s.overrides, *urdf]
-    theory = None
     tuned = {p.name for p in spec.params}
-    if {"k1", "k2"} & tuned or any(c.rhs == "L" for c in spec.constraints):
+    if theory is None and ({"k1", "k2"} & tuned or any(c.rhs == "L" for c in spec.constraints)):
         theory = theory_start(exp)
     job = {
         "base_source": spec.base_source,
@@ -310,12 +311,21 @@ def run_tune(
     if pick is not None and pick != "knee" and not pick.isdigit():
         raise TuneError("--pick", pick, "expected knee or a trial number", spec.source)
     out = Path(out_dir) if out_dir is not None else Path("runs") / "tune" / spec.name
+    import shutil
+    import tempfile
+
     from .driver import open_folder
 
+    tmp = Path(tempfile.mkdtemp(prefix="nrftc-tune-"))
+    try:  # everything is validated before the output folder is touched
+        setup = prepare(spec, tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     folder = open_folder(spec, out, resume, force, _fingerprint(spec))
     remote = None
     try:
-        setup = prepare(spec, out / "urdf")
+        if spec.set_urdf or any(s.urdf_edits for s in spec.scenarios):  # the URDF copies, now in the folder
+            setup = prepare(spec, folder.path / "urdf", theory=setup.theory)
         remote = _Starter(scheduler, workers)
         from .driver import drive
 

@@ -1,0 +1,117 @@
+"""``nrftc tune`` end to end on real Dask clusters (small: a few trials of a 2.5 s run).
+
+A trial's scenario equals the single run of ``best.yaml`` with that scenario's overrides bit for bit;
+the same seed gives the same trials with 1 or 2 workers; an interrupted study resumes to the same
+number of trials without rerunning a finished one; a worker killed mid-study loses no trial and
+counts none twice.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from nrftc.config import load_experiment
+from nrftc.experiment import run_controller
+from nrftc.scorecard import perturbations
+from nrftc.sweep.worker import flatten_metrics
+from nrftc.tune import run_tune
+
+ROOT = Path(__file__).resolve().parents[1]
+TUNE = {
+    "name": "tiny",
+    "base": str(ROOT / "configs" / "paper_table2.yaml"),
+    "set": {"sim.T": 2.5, "output.transient": 1.0},
+    "controller": "NRFTC",
+    "params": {"k1": [1, 300, "log"], "k2": [1, 3000, "log"]},
+    "scenarios": ["nominal", "mass -20 %"],
+    "objective": {"type": "worst", "metric": "max_abs_after"},
+    "constraints": ["joint_limit_violations == 0"],
+    "sampler": "tpe",
+    "batch": 2,
+    "seed": 3,
+}
+
+pytestmark = pytest.mark.slow
+
+
+def _rows(out):
+    return pq.read_table(Path(out) / "trials.parquet").to_pylist()
+
+
+def test_tune_best_yaml_reruns_bit_for_bit_and_seed_repeats(tmp_path):
+    a = run_tune(dict(TUNE), tmp_path / "a", workers=2, trials=4)
+    assert a.status == "complete" and a.n_trials == 4
+    rows = _rows(tmp_path / "a")
+    assert sorted({(r["trial"], r["scenario"]) for r in rows}) == [(t, s) for t in range(4) for s in
+                                                                   sorted(TUNE["scenarios"])]  # fmt: skip
+    assert {r["start"] for r in rows if r["trial"] < 2} == {"theory", "base"}
+    cases = {c.name: c.override_strings() for c in perturbations()}
+    best = tmp_path / "a" / "best.yaml"
+    for scen in TUNE["scenarios"]:
+        row = next(r for r in rows if r["trial"] == a.best and r["scenario"] == scen)
+        exp = load_experiment(best, cases[scen])
+        _, mt = run_controller(exp, exp.build_controllers()[0])
+        flat = flatten_metrics(mt, exp.robot.task.axes)
+        for k in ("max_abs_after.x", "max_abs_after.y", "rms_after.x", "chattering_ap.y", "max_abs_tau.1"):
+            assert flat[k] == row[k], (scen, k)  # bit for bit
+    b = run_tune(dict(TUNE), tmp_path / "b", workers=1, trials=4)
+    assert (b.best, b.best_params) == (a.best, a.best_params)
+    assert [r["objective"] for r in _rows(tmp_path / "b")] == [r["objective"] for r in rows]
+
+
+def test_interrupted_study_resumes_without_rerunning(tmp_path):
+    out = tmp_path / "r"
+    seen: list[str] = []
+
+    def stop_after_three(msg: str) -> None:
+        seen.append(msg)
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_tune(dict(TUNE), out, workers=2, trials=6, echo=stop_after_three)
+    import json
+
+    assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
+    before = {r["trial"]: r["objective"] for r in _rows(out)}
+    assert len(before) == 3
+    with pytest.raises(Exception, match="resume"):
+        run_tune(dict(TUNE), out, workers=2, trials=6)  # a study is there: --resume or --force
+    again: list[str] = []
+    r = run_tune(dict(TUNE), out, workers=2, trials=6, resume=True, echo=again.append)
+    assert r.status == "complete" and r.n_trials == 6
+    assert len(again) == 3  # only the missing trials ran
+    after = {row["trial"]: row["objective"] for row in _rows(out)}
+    assert len(after) == 6 and all(after[t] == v for t, v in before.items())
+    assert r.n_failed == 1  # trial 3, in flight at the interrupt, failed and is not counted
+
+
+def test_killed_worker_loses_no_trial(tmp_path):
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None)  # fmt: skip
+    client = Client(cluster)
+    try:
+        pids = list(client.run(os.getpid).values())
+        killed: list[int] = []
+
+        def kill_one(msg: str) -> None:
+            if not killed:  # the batch's other trials are on the workers now
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        spec = dict(TUNE, scenarios=["nominal"], batch=4)
+        r = run_tune(spec, tmp_path / "k", scheduler=cluster.scheduler_address, trials=8, echo=kill_one)
+        assert killed
+        assert r.status == "complete" and r.n_trials == 8 and r.n_failed == 0
+        rows = _rows(tmp_path / "k")
+        assert sorted(row["trial"] for row in rows) == list(range(8))  # each trial once
+    finally:
+        client.close()
+        cluster.close()
