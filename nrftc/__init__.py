@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from .experiment import ExperimentResult, run_experiment
     from .robot import Robot, load_robot
     from .sweep import run_sweep
+    from .tune import run_tune
     from .task_dynamics import Task, TaskDynamics, parse_task
     from .urdf_loader import SHIPPED_ROBOTS
 
@@ -43,6 +44,7 @@ _LAZY = {
     "parse_task": "task_dynamics",
     "run_experiment": "experiment",
     "run_sweep": "sweep",
+    "run_tune": "tune",
 }
 
 __all__ = [
@@ -59,6 +61,7 @@ __all__ = [
     "parse_task",
     "run_experiment",
     "run_sweep",
+    "run_tune",
 ]
 
 

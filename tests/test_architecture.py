@@ -61,7 +61,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         ),
     ),
     ("outputs", ("nrftc.plots", "nrftc.report", "nrftc.playback", "nrftc.meshcat_playback")),
-    ("runs", ("nrftc.experiment", "nrftc.scorecard", "nrftc.sweep")),
+    ("runs", ("nrftc.experiment", "nrftc.scorecard", "nrftc.sweep", "nrftc.tune")),
     ("interface", ("nrftc.cli", "nrftc.__main__", "nrftc")),
 )
 

@@ -115,3 +115,16 @@ def test_killed_worker_loses_no_trial(tmp_path):
     finally:
         client.close()
         cluster.close()
+
+
+def test_pareto_front_knee_and_pick(tmp_path):
+    spec = dict(TUNE, scenarios=["nominal"], objective={"type": "pareto"}, batch=4, constraints=[])
+    r = run_tune(spec, tmp_path / "p", workers=1, trials=4)
+    front = (tmp_path / "p" / "pareto.csv").read_text().splitlines()
+    assert front[0] == "trial,k1,k2,tracking,chattering" and len(front) >= 2
+    numbers = [int(line.split(",")[0]) for line in front[1:]]
+    assert r.best in numbers and len(r.best_value) == 2
+    assert (tmp_path / "p" / "figures" / "pareto.png").is_file()
+    other = next((n for n in range(4) if n != r.best), 0)
+    r2 = run_tune(spec, tmp_path / "p", workers=1, trials=4, resume=True, pick=str(other))
+    assert r2.best == other and f"trial {other}," in (tmp_path / "p" / "best.yaml").read_text().splitlines()[0]

@@ -168,7 +168,7 @@ def drive(
     out, man = folder.path, folder.manifest
     man.wrote(sorted((out / "urdf").glob("*.urdf")) if (out / "urdf").is_dir() else [])
     storage = JournalStorage(JournalFileBackend(str(out / JOURNAL)))
-    directions = ["minimize", "minimize"] if spec.pareto else ["minimize"]
+    directions: list[Any] = ["minimize", "minimize"] if spec.pareto else ["minimize"]
     study = optuna.create_study(
         storage=storage,
         study_name=spec.name,

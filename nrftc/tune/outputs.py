@@ -102,8 +102,8 @@ def chosen_trial(setup: Setup, study, pick: str | None):
         return hit[0]
     if setup.spec.pareto:
         front = [t for t in study.best_trials if t.state == TrialState.COMPLETE]
-        n = knee([(t.number, t.values[0], t.values[1]) for t in front])
-        return next(t for t in done if t.number == n)
+        k = knee([(t.number, t.values[0], t.values[1]) for t in front])
+        return next(t for t in done if t.number == k)
     return min(done, key=lambda t: (t.value, t.number))
 
 

@@ -197,7 +197,7 @@ def start_params(setup: Setup) -> list[tuple[str, dict[str, Any]]]:
     Only scalar base values of the tuned params are enqueued (a per-axis base value is skipped).
     """
     spec = setup.spec
-    out = []
+    out: list[tuple[str, dict[str, Any]]] = []
     base = {p.name: _plain(setup.base_params[p.name]) for p in spec.params}
     for kind in spec.start:
         vals = dict(base)
