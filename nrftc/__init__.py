@@ -23,8 +23,8 @@ if TYPE_CHECKING:
     from .experiment import ExperimentResult, run_experiment
     from .robot import Robot, load_robot
     from .sweep import run_sweep
-    from .tune import run_tune
     from .task_dynamics import Task, TaskDynamics, parse_task
+    from .tune import run_tune
     from .urdf_loader import SHIPPED_ROBOTS
 
 __version__ = "0.1.0"
