@@ -6,12 +6,13 @@ engine's worker, keeps the study in ``study.journal`` (``--resume`` continues it
 ``trials.parquet``, ``report.md`` and ``figures/``. See ``docs/tuning.md``.
 
 Modules: :mod:`~nrftc.tune.spec` (the tune file), :mod:`~nrftc.tune.objective` (scenarios, objective,
-constraints, the theory start), :mod:`~nrftc.tune.study` (the Optuna study on Dask),
+constraints, the theory start), :mod:`~nrftc.tune.study` (setup, samplers), :mod:`~nrftc.tune.driver` (the loop),
 :mod:`~nrftc.tune.outputs` (table, best.yaml, report and figures).
 """
 
+from .driver import run_tune
 from .spec import TooManyTrials, TuneError, TuneSpec, load_tune, parse_tune
-from .study import TuneDirExists, TuneResult, run_tune
+from .study import TuneDirExists, TuneResult
 
 __all__ = [
     "TooManyTrials",

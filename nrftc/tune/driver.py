@@ -9,7 +9,7 @@ import json
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,11 +17,22 @@ from typing import Any
 from ..exceptions import ConfigError, IncompleteRunError, Terminated
 from ..manifest import MANIFEST, RunManifest, _alive, read_manifest
 from ..sweep import results as res
+from ..sweep.execute import _Starter
 from ..sweep.points import config_hash
 from ..sweep.worker import robot_cache, run_batch
 from .objective import param_violations, score
-from .spec import TuneSpec
-from .study import JOURNAL, Setup, TuneDirExists, TuneResult, distributions, make_sampler, start_params, trial_config
+from .spec import TuneError, TuneSpec, check_budget, load_tune, parse_tune
+from .study import (
+    JOURNAL,
+    Setup,
+    TuneDirExists,
+    TuneResult,
+    distributions,
+    make_sampler,
+    prepare,
+    start_params,
+    trial_config,
+)
 
 
 @dataclass
@@ -318,4 +329,87 @@ def _best_line(study, spec: TuneSpec) -> str:
     return f"; best so far: trial {b.number} ({b.value:.4g})"
 
 
-__all__ = ["Folder", "drive", "open_folder"]
+def _fingerprint(spec: TuneSpec) -> str:
+    """Hash of what defines the study (everything but the trial budget)."""
+    raw = {k: v for k, v in spec.raw.items() if k not in ("trials", "description")}
+    return config_hash({"raw": raw, "base": spec.base_config})
+
+
+def run_tune(
+    tune: str | os.PathLike | Mapping | TuneSpec,
+    out_dir: str | os.PathLike | None = None,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    force: bool = False,
+    trials: int | None = None,
+    seed: int | None = None,
+    yes: bool = False,
+    pick: str | None = None,
+    echo: Callable[[str], None] | None = None,
+) -> TuneResult:
+    """Run (or continue) a tuning study (see the module docstring and :mod:`nrftc.tune.spec` for the file).
+
+    Args:
+        tune: a tune file, its parsed mapping, or a :class:`~nrftc.tune.spec.TuneSpec`.
+        out_dir: the output folder (default ``runs/tune/<name>``).
+        workers: local worker processes (default: one per core); ignored with ``scheduler``.
+        scheduler: address of a running Dask scheduler (``tcp://HOST:PORT``).
+        resume: continue the study in ``out_dir`` (finished trials are kept, not rerun).
+        force: start over in a folder that holds a previous tune (only the files its manifest lists go).
+        trials: finished trials to reach (default: the file's ``trials``).
+        seed: the sampler seed (default: the file's ``seed``).
+        yes: allow a budget over :data:`~nrftc.tune.spec.RUN_LIMIT` runs.
+        pick: pareto only: ``knee`` or a trial number for ``best.yaml`` (default: the file's ``objective.pick``).
+        echo: callable for one line per finished trial and other messages (default: none).
+
+    Returns:
+        :class:`TuneResult`.
+
+    Raises:
+        TuneError / ConfigError: a bad tune file, before any trial. SchedulerUnreachable: ``scheduler``
+        does not answer. TuneDirExists: the folder holds a study and neither ``resume`` nor ``force``.
+        KeyboardInterrupt / Terminated: after the study, table and report are saved (status ``interrupted``).
+    """
+    import dataclasses
+
+    say = echo or (lambda msg: None)
+    if isinstance(tune, TuneSpec):
+        spec = tune
+    elif isinstance(tune, Mapping):
+        spec = parse_tune(tune)
+    else:
+        spec = load_tune(tune)
+    if seed is not None:
+        if seed < 0:
+            raise TuneError("--seed", seed, "expected an integer >= 0", spec.source)
+        spec = dataclasses.replace(spec, seed=int(seed))
+    target = spec.trials if trials is None else int(trials)
+    if target < 1:
+        raise TuneError("--trials", trials, "expected at least 1", spec.source)
+    check_budget(spec, target, yes)
+    if pick is not None and pick != "knee" and not pick.isdigit():
+        raise TuneError("--pick", pick, "expected knee or a trial number", spec.source)
+    out = Path(out_dir) if out_dir is not None else Path("runs") / "tune" / spec.name
+    import shutil
+    import tempfile
+
+    tmp = Path(tempfile.mkdtemp(prefix="nrftc-tune-"))
+    try:  # everything is validated before the output folder is touched
+        setup = prepare(spec, tmp)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    folder = open_folder(spec, out, resume, force, _fingerprint(spec))
+    remote = None
+    try:
+        if spec.set_urdf or any(s.urdf_edits for s in spec.scenarios):  # the URDF copies, now in the folder
+            setup = prepare(spec, folder.path / "urdf", theory=setup.theory)
+        remote = _Starter(scheduler, workers)
+        return drive(setup, folder, remote, target, pick, say, scheduler)
+    finally:
+        if remote is not None:
+            remote.discard()
+
+
+__all__ = ["Folder", "drive", "open_folder", "run_tune"]
