@@ -8,6 +8,7 @@ counts none twice.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 from pathlib import Path
@@ -59,6 +60,10 @@ def test_tune_best_yaml_reruns_bit_for_bit_and_seed_repeats(tmp_path):
         flat = flatten_metrics(mt, exp.robot.task.axes)
         for k in ("max_abs_after.x", "max_abs_after.y", "rms_after.x", "chattering_ap.y", "max_abs_tau.1"):
             assert flat[k] == row[k], (scen, k)  # bit for bit
+    # the row's `overrides` rerun it from the base config too (`nrftc run BASE --set ...`; NRFTC is its third)
+    exp = load_experiment(TUNE["base"], json.loads(row["overrides"]))
+    _, mt = run_controller(exp, exp.build_controllers()[2])
+    assert flatten_metrics(mt, exp.robot.task.axes)["max_abs_after.x"] == row["max_abs_after.x"]
     b = run_tune(dict(TUNE), tmp_path / "b", workers=1, trials=4)
     assert (b.best, b.best_params) == (a.best, a.best_params)
     assert [r["objective"] for r in _rows(tmp_path / "b")] == [r["objective"] for r in rows]
@@ -75,7 +80,6 @@ def test_interrupted_study_resumes_without_rerunning(tmp_path):
 
     with pytest.raises(KeyboardInterrupt):
         run_tune(dict(TUNE), out, workers=2, trials=6, echo=stop_after_three)
-    import json
 
     assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
     before = {r["trial"]: r["objective"] for r in _rows(out)}
@@ -128,3 +132,13 @@ def test_pareto_front_knee_and_pick(tmp_path):
     other = next((n for n in range(4) if n != r.best), 0)
     r2 = run_tune(spec, tmp_path / "p", workers=1, trials=4, resume=True, pick=str(other))
     assert r2.best == other and f"trial {other}," in (tmp_path / "p" / "best.yaml").read_text().splitlines()[0]
+
+
+def test_invalid_param_combination_is_a_pruned_trial_not_a_crash(tmp_path):
+    # NRFTC's surface needs phi > gamma/iota = 9/7: every phi in [1.0, 1.28] is refused by the plug-in's check
+    spec = dict(TUNE, params={"phi": [1.0, 1.28]}, sampler="random", start=[], batch=3)
+    r = run_tune(spec, tmp_path / "x", workers=1, trials=3)
+    assert r.status == "complete" and r.n_trials == 3 and r.n_pruned == 3 and r.best is None
+    report = (tmp_path / "x" / "report.md").read_text()
+    assert report.count("| pruned |") == 3 and "params.phi" in report and "gamma/iota = 1.286" in report
+    assert not (tmp_path / "x" / "best.yaml").exists()

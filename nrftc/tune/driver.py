@@ -128,10 +128,7 @@ def _payloads(setup: Setup, number: int, params: dict[str, Any]) -> list[dict[st
     for j, s in enumerate(spec.scenarios):
         cfg = trial_config(setup, s.name, params)
         exp = build_experiment(cfg, source=spec.base_source, base_dir=spec.base_dir)
-        ov = [
-            *setup.scenario_ov[s.name],
-            *[o.replace(f"controllers[{setup.index}]", "controllers[0]", 1) for o in _param_ov(setup, params)],
-        ]
+        ov = [*setup.scenario_ov[s.name], *_param_ov(setup, params)]  # `nrftc run BASE --set ...` reruns it
         out.append(
             {
                 "id": number * len(spec.scenarios) + j,
@@ -307,7 +304,9 @@ def _tell(study, setup: Setup, tr, params: dict[str, Any], rows: list[dict[str, 
         man.wrote([shard])
     tr.set_user_attr("raw", sc.raw)
     tr.set_user_attr("feasible", sc.feasible)
-    tr.set_constraint("violation", float(sum(min(v, 1e12) for v in sc.violations.values())))  # <= 0: feasible
+    violation = float(sum(min(v, 1e12) for v in sc.violations.values()))  # <= 0: feasible
+    if spec.sampler in ("tpe", "nsga2"):  # the samplers that use constraints (CMA-ES would warn)
+        tr.set_constraint("violation", violation)
     tr.set_user_attr("violations", {k: min(v, 1e12) for k, v in sc.violations.items()})
     tr.set_user_attr(
         "per_scenario",
