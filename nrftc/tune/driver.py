@@ -26,6 +26,7 @@ from .study import (
     JOURNAL,
     Setup,
     TuneDirExists,
+    TuneFailed,
     TuneResult,
     distributions,
     make_sampler,
@@ -252,7 +253,7 @@ def drive(
                 )
             in_flight = []
             if futures and all(t.state == TrialState.FAIL for t in study.trials[-k:]):
-                raise RuntimeError("every trial of a batch failed on the cluster: " + "; ".join(result.messages[-k:]))
+                raise TuneFailed("every trial of a batch failed on the cluster: " + "; ".join(result.messages[-k:]))
         result.status = "complete"
     except (KeyboardInterrupt, Terminated) as err:
         result.status, error = "interrupted", err

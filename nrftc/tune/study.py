@@ -34,6 +34,12 @@ JOURNAL = "study.journal"
 STATE_KEY = "nrftc"
 
 
+class TuneFailed(NrftcError, RuntimeError):
+    """Every trial of a batch failed on the cluster (e.g. its workers kept dying); ``nrftc tune`` exits 1."""
+
+    exit_code = 1
+
+
 class TuneDirExists(NrftcError, FileExistsError):
     """The output folder holds a study and neither ``resume`` nor ``force`` was given (or it is another tune's)."""
 
@@ -247,4 +253,4 @@ def _batch_seed(seed: int, n: int) -> int:
     return int(np.random.SeedSequence([seed, n]).generate_state(1)[0])
 
 
-__all__ = ["JOURNAL", "Setup", "TuneDirExists", "TuneResult", "prepare", "start_params", "trial_config"]
+__all__ = ["JOURNAL", "Setup", "TuneDirExists", "TuneFailed", "TuneResult", "prepare", "start_params", "trial_config"]
