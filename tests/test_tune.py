@@ -142,3 +142,32 @@ def test_invalid_param_combination_is_a_pruned_trial_not_a_crash(tmp_path):
     report = (tmp_path / "x" / "report.md").read_text()
     assert report.count("| pruned |") == 3 and "params.phi" in report and "gamma/iota = 1.286" in report
     assert not (tmp_path / "x" / "best.yaml").exists()
+
+
+def test_cli_sigterm_then_resume_reaches_the_same_number_of_trials(tmp_path):
+    import subprocess
+    import sys
+
+    import yaml
+
+    tune = tmp_path / "tiny.yaml"
+    tune.write_text(yaml.safe_dump(dict(TUNE, scenarios=["nominal"], batch=2)))
+    out = tmp_path / "s"
+    cmd = [sys.executable, "-m", "nrftc", "tune", str(tune), "--out", str(out), "--workers", "1", "--trials", "10"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    first = proc.stdout.readline()  # a trial finished: the study is under way
+    assert first.startswith("trial 0 ")
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert json.loads((out / "run.json").read_text())["status"] == "interrupted"
+    before = {r["trial"]: r["objective"] for r in _rows(out)}
+    assert 1 <= len(before) < 10
+    done = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "complete: 10 trials" in done.stdout
+    after = {r["trial"]: r["objective"] for r in _rows(out)}
+    assert len(after) == 10 and all(after[t] == v for t, v in before.items())  # none rerun
+    ran_again = [line for line in done.stdout.splitlines() if line.startswith("trial ")]
+    assert len(ran_again) == 10 - len(before)

@@ -117,3 +117,16 @@ def test_theory_start_is_levants_rule_on_the_estimated_bound(tmp_path):
     light = th.L
     th10 = prepare(_spec(), tmp_path).theory
     assert light > 5 * th10.L  # 1 kg links: the force over a lighter task inertia
+
+
+def test_integer_param_with_a_step_and_its_distribution():
+    from nrftc.tune.study import distributions
+
+    spec = _spec(params={"gamma": {"low": 9, "high": 15, "step": 2}, "k1": [1, 100]})
+    g, k1 = spec.params
+    assert (g.integer, g.step, g.low, g.high, g.log) == (True, 2, 9.0, 15.0, False)
+    assert (k1.integer, k1.log) == (False, False)
+    d = distributions(spec)
+    assert d["gamma"].step == 2 and d["gamma"].low == 9 and d["gamma"].high == 15
+    with pytest.raises(TuneError, match="integer bounds"):
+        _spec(params={"gamma": [9.5, 15, "int"]})
