@@ -37,9 +37,9 @@ from pathlib import Path
 from typing import Any
 
 from ..config.schema import Section, integer, section, setting, text
-from ..exceptions import ConfigError, closest
+from ..exceptions import ConfigError
 from ..scorecard import perturbations
-from ..sweep.spec import PER_AXIS_METRICS, POINT_LIMIT, SCALAR_METRICS, _axis_values, format_override
+from ..sweep.spec import PER_AXIS_METRICS, POINT_LIMIT, SCALAR_METRICS, _axis_values, _suggest, format_override
 
 OBJECTIVES = ("worst", "mean", "pareto")
 SAMPLERS = ("tpe", "cmaes", "random", "nsga2")
@@ -62,11 +62,6 @@ class TooManyTrials(TuneError):
 
 def _err(path: str, value: Any, expected: str, source: str) -> TuneError:
     return TuneError(path, value, expected, source)
-
-
-def _suggest(name: str, candidates: list[str]) -> str:
-    best = closest(name, candidates)
-    return f" (did you mean {best[0]!r}?)" if best else ""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, NrftcError, closest
+from ..exceptions import ConfigError, NrftcError
+from ..sweep.spec import _suggest
 from ..sweep.worker import robot_cache
 from .objective import TheoryStart, param_overrides, theory_start
 from .spec import TuneError, TuneSpec
@@ -140,8 +141,7 @@ def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None) -> 
         raise TuneError(f"set ({err.path})", err.value, err.expected, spec.source) from err
     names = [n for n, _ in exp.controller_specs]
     if spec.controller not in names:
-        best = closest(spec.controller, names)
-        hint = f" (did you mean {best[0]!r}?)" if best else ""
+        hint = _suggest(spec.controller, names)
         raise TuneError(
             "controller",
             spec.controller,
@@ -152,8 +152,7 @@ def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None) -> 
     resolved = exp.resolved["controllers"][index].get("params", {})
     for p in spec.params:
         if p.name not in resolved:
-            best = closest(p.name, list(resolved))
-            hint = f" (did you mean {best[0]!r}?)" if best else ""
+            hint = _suggest(p.name, list(resolved))
             raise TuneError(
                 f"params.{p.name}",
                 [p.low, p.high],
