@@ -113,6 +113,7 @@ def test_killed_worker_loses_no_trial(tmp_path):
         spec = dict(TUNE, scenarios=["nominal"], batch=4)
         r = run_tune(spec, tmp_path / "k", scheduler=cluster.scheduler_address, trials=8, echo=kill_one)
         assert killed
+        assert killed[0] not in client.run(os.getpid).values()  # the worker died (its nanny started a new one)
         assert r.status == "complete" and r.n_trials == 8 and r.n_failed == 0
         rows = _rows(tmp_path / "k")
         assert sorted(row["trial"] for row in rows) == list(range(8))  # each trial once
