@@ -130,3 +130,12 @@ def test_integer_param_with_a_step_and_its_distribution():
     assert d["gamma"].step == 2 and d["gamma"].low == 9 and d["gamma"].high == 15
     with pytest.raises(TuneError, match="integer bounds"):
         _spec(params={"gamma": [9.5, 15, "int"]})
+
+
+def test_unreachable_scheduler_exits_2_before_the_folder(tmp_path, capsys):
+    tune = tmp_path / "t.yaml"
+    tune.write_text(f"base: {BASE}\ncontroller: NRFTC\nparams: {{k1: [1, 10]}}\n")
+    out = tmp_path / "out"
+    assert main(["tune", str(tune), "--out", str(out), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert "no Dask scheduler answers" in capsys.readouterr().err
+    assert not out.exists()

@@ -400,12 +400,17 @@ def run_tune(
         setup = prepare(spec, tmp)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    folder = open_folder(spec, out, resume, force, _fingerprint(spec))
-    remote = None
+    remote = _Starter(scheduler, workers) if scheduler else None  # a scheduler answers before the folder is made
     try:
-        if spec.set_urdf or any(s.urdf_edits for s in spec.scenarios):  # the URDF copies, now in the folder
-            setup = prepare(spec, folder.path / "urdf", theory=setup.theory)
-        remote = _Starter(scheduler, workers)
+        folder = open_folder(spec, out, resume, force, _fingerprint(spec))
+        try:
+            if spec.set_urdf or any(s.urdf_edits for s in spec.scenarios):  # the URDF copies, now in the folder
+                setup = prepare(spec, folder.path / "urdf", theory=setup.theory)
+            if remote is None:
+                remote = _Starter(None, workers)  # the local cluster starts in the background
+        except BaseException as err:
+            folder.manifest.finish("failed", _one_line(err))
+            raise
         return drive(setup, folder, remote, target, pick, say, scheduler)
     finally:
         if remote is not None:
