@@ -39,6 +39,7 @@ def _spec(**kw):
         ({"constraints": ["k2 >> L"]}, "lhs op rhs"),
         ({"trails": 3}, "did you mean 'trials'"),
         ({"sampler": "nsga2"}, "nsga2 goes with objective type pareto"),
+        ({"objective": {"pick": "kne"}}, "expected knee or a trial number"),
     ],
 )
 def test_bad_tune_file_names_the_key(change, fragment):
@@ -56,6 +57,8 @@ def test_unknown_param_and_controller_with_did_you_mean(tmp_path):
         prepare(_spec(params={"k3": [1, 10]}), tmp_path)
     with pytest.raises(TuneError, match=r"controller .*did you mean 'NRFTC'"):
         prepare(_spec(controller="NRFT"), tmp_path)
+    with pytest.raises(TuneError, match=r"objective.metric .*no axis 'z'; axes: x, y"):
+        prepare(_spec(objective={"metric": "max_abs_after.z"}), tmp_path)
 
 
 def test_budget_limit_needs_yes():

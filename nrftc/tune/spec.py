@@ -124,6 +124,12 @@ def _metric_check(value: Any, path: str) -> str:
     return value
 
 
+def _pick(value: Any, path: str) -> str:
+    if isinstance(value, bool) or not (value == "knee" or (isinstance(value, int) and value >= 0)):
+        raise ConfigError(path, value, "expected knee or a trial number")
+    return str(value)
+
+
 def _weight(value: Any, path: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
         raise ConfigError(path, value, "expected a finite weight >= 0")
@@ -152,11 +158,7 @@ class Objective(Section):
     metric: str = setting("max_abs_after", check=_metric_check, unit="m or rad", doc="the tracking metric")
     chattering: float = setting(0.0, check=_weight, doc="weight of the chattering term (worst/mean)")
     chattering_metric: str = setting("chattering_ap", check=_metric_check, doc="the chattering metric")
-    pick: str = setting("knee", check=text("expected knee or a trial number"), doc="pareto: which front point")
-
-
-def _int_check(ge: int):
-    return integer(ge=ge)
+    pick: str = setting("knee", check=lambda v, p: _pick(v, p), doc="pareto: which front point")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -176,9 +178,9 @@ class TuneFile(Section):
     objective: Objective = setting(None, check=section(Objective), doc="the objective")
     constraints: Any = setting(None, doc="constraint strings")
     sampler: str | None = setting(None, check=_choice(SAMPLERS), doc="tpe | cmaes | random | nsga2")
-    trials: int = setting(40, check=_int_check(1), doc="finished trials to reach")
-    batch: int = setting(4, check=_int_check(1), doc="trials asked and evaluated together")
-    seed: int = setting(0, check=_int_check(0), doc="the sampler's seed")
+    trials: int = setting(40, check=integer(ge=1), doc="finished trials to reach")
+    batch: int = setting(4, check=integer(ge=1), doc="trials asked and evaluated together")
+    seed: int = setting(0, check=integer(ge=0), doc="the sampler's seed")
     start: Any = setting(None, doc="enqueued first trials: theory, base")
 
 

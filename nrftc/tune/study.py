@@ -29,7 +29,7 @@ from ..exceptions import ConfigError, NrftcError
 from ..sweep.spec import _suggest
 from ..sweep.worker import robot_cache
 from .objective import TheoryStart, param_overrides, theory_start
-from .spec import TuneError, TuneSpec
+from .spec import PER_AXIS_METRICS, TuneError, TuneSpec
 
 JOURNAL = "study.journal"
 STATE_KEY = "nrftc"
@@ -159,6 +159,16 @@ def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None) -> 
                 f"{spec.controller} has no param {p.name!r}{hint}; its params: {', '.join(resolved)}",
                 spec.source,
             )
+    axes = tuple(exp.robot.task.axes)
+    metrics = {
+        "objective.metric": spec.objective.metric,
+        "objective.chattering_metric": spec.objective.chattering_metric,
+    }
+    metrics.update({f"constraints[{i}]": c.lhs for i, c in enumerate(spec.constraints) if not c.on_param})
+    for where, metric in metrics.items():
+        base, _, ax = metric.partition(".")
+        if base in PER_AXIS_METRICS and ax and ax not in axes:
+            raise TuneError(where, metric, f"the task has no axis {ax!r}; axes: {', '.join(axes)}", spec.source)
     scen: dict[str, list[str]] = {}
     for s in spec.scenarios:
         edits = {**spec.set_urdf, **dict(s.urdf_edits)}
