@@ -309,6 +309,9 @@ def _cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+# --- end of nrftc sweep --------------------------------------------------------------------------------------------
+
+
 # --- nrftc tune (issue 22): parser and handler ---------------------------------------------------------------------
 def _add_tune_parser(sub) -> None:
     t = sub.add_parser("tune", help="tune a controller's gains over plant scenarios (Optuna on the sweep engine)")
@@ -345,7 +348,7 @@ def _cmd_tune(args) -> int:
     return EXIT_OK
 
 
-# --- end of nrftc sweep --------------------------------------------------------------------------------------------
+# --- end of nrftc tune ---------------------------------------------------------------------------------------------
 
 
 class _BadArgs(Exception):
