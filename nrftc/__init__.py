@@ -24,6 +24,7 @@ if TYPE_CHECKING:
     from .robot import Robot, load_robot
     from .sweep import run_sweep
     from .task_dynamics import Task, TaskDynamics, parse_task
+    from .tune import run_tune
     from .urdf_loader import SHIPPED_ROBOTS
 
 __version__ = "0.1.0"
@@ -43,6 +44,7 @@ _LAZY = {
     "parse_task": "task_dynamics",
     "run_experiment": "experiment",
     "run_sweep": "sweep",
+    "run_tune": "tune",
 }
 
 __all__ = [
@@ -59,6 +61,7 @@ __all__ = [
     "parse_task",
     "run_experiment",
     "run_sweep",
+    "run_tune",
 ]
 
 
