@@ -147,18 +147,21 @@ def gain_rule_section() -> list[str]:
         "plane, and of a trajectory beyond reach or beyond the velocity limits (`nrftc check` gives the same "
         "warnings under its one verdict).",
         "",
-        "- **Locked joints**: a shipped robot's own list (`nrftc list`); for a URDF file, its mimic joints and the "
-        "joints whose names say finger, gripper or jaw, with a printed line `locked by default: ...`. "
-        "`--lock NAME[,NAME...]` on `run` and `check` picks others, `--lock none` keeps every joint. The "
-        "end-effector frame of a URDF file is then the tip of the kinematic chain: the last link before the chain "
-        "branches (a gripper's fingers) or ends, never a finger or motor link.",
+        "- **Chain and locked joints**: the controlled chain runs from the root link (or `--base LINK`) to the "
+        "end-effector frame: a shipped robot's default, else a tool frame (`tool0`, `*_tcp`, `*end_effector`, "
+        "...) at the end of the longest chain, then a hand, a foot, a tip (`nrftc/chain.py`; `nrftc inspect` "
+        "lists the candidates). Every joint off the chain is locked at the SRDF's reference posture where the "
+        "file has an SRDF, else neutral, and a shipped robot's fingers are locked too; `--lock NAME[,NAME...]` "
+        "locks joints of the chain as well. Every URDF of example-robot-data, run this way: `docs/any_arm.md`.",
         "- **Start**: 400 seeded configurations inside the middle 80 % of the joint ranges; kept if the end "
         "effector is at least 15 % of the arm's reach above the base plane (z = 0 of the root link), the gravity "
         "torque is under 30 % of every effort limit (50 % if no sample has less), and sigma_min(J) is at least "
         "5x the regularization threshold; of those, the best-conditioned (largest sigma_min(J)). A requirement "
         "no sample meets is dropped and said so.",
         "- **Circle**: the paper's rate (pi rad/s), centred on the start, radius min(5 cm, 10 % of the reach), in "
-        "the plane of translational axes with the best-conditioned Jacobian rows. IK follows one turn; the radius "
+        "the plane of translational axes with the best-conditioned Jacobian rows. IK follows one turn (on a "
+        "redundant arm through the law's inertia-weighted inverse, with the null-space posture pulled toward the "
+        "start, then one simulated turn of NRFTC checks the real self-motion); the radius "
         "is shrunk (halved, or straight to what the velocity limits allow) until sigma_min(J) >= 3x the threshold, "
         "every joint stays 5 % of its range from its limits, the nominal joint speeds stay under 50 % of the URDF "
         "velocity limits and the nominal torques (`rnea` along the path plus the human-force and disturbance "
