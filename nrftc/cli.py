@@ -1,10 +1,12 @@
-"""The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``.
+"""The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``, ``sweep``.
 
-Exit codes: 0 success, 2 bad input (config, URDF, arguments, an output location
-found unwritable before the run), 1 a run failed (a controller stopped early, an
-output write failed during the run) or an unexpected internal error, 130 SIGINT,
-143 SIGTERM, 129 SIGHUP (the run directory's manifest then says ``interrupted``).
-Errors are one line on stderr, never a traceback (``--debug`` shows it).
+Exit codes (one table for every command, :mod:`nrftc.exceptions` ``EXIT_*`` and
+:data:`nrftc.manifest.EXIT_CODES`): 0 success, 2 bad input (config, URDF, arguments,
+a damaged run folder, an output location found unwritable before the run), 1 a run
+failed (a controller stopped early: manifest ``partial``; an output write failed
+during the run: ``failed``) or an unexpected internal error, 130 SIGINT, 143 SIGTERM,
+129 SIGHUP (the run directory's manifest then says ``interrupted``). Errors are one
+line on stderr, never a traceback (``--debug`` shows it).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+from .exceptions import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, EXIT_SIGINT, signal_exit_code
 
 
 class _Parser(argparse.ArgumentParser):
@@ -140,11 +142,11 @@ def _cmd_run(args) -> int:
         from . import playback
 
         playback.close_viewer(playback.play(result.experiment.robot, result.logs))  # stops the server it started
-    if not result.ok:
-        for f in result.failures:
-            print(f"nrftc: run failed: {f}", file=sys.stderr)
-        return EXIT_RUN_FAILED
-    return EXIT_OK
+    from .manifest import exit_code
+
+    for f in result.failures:
+        print(f"nrftc: run failed: {f}", file=sys.stderr)
+    return exit_code(result.status)
 
 
 def _lock_override(locks: list[str] | None) -> list[str]:
@@ -356,14 +358,14 @@ def main(argv: list[str] | None = None) -> int:
     except NrftcError as err:
         if args.debug:
             raise
-        print(f"nrftc: error: {err}", file=sys.stderr)
+        print(f"nrftc: error: {err.cli_message}", file=sys.stderr)
         return int(getattr(err, "exit_code", EXIT_BAD_INPUT))  # OutputError: 1 during a run
     except KeyboardInterrupt:
-        print("nrftc: interrupted", file=sys.stderr)
-        return 130
+        print("nrftc: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
     except Terminated as err:
         print(f"nrftc: interrupted ({err.name})", file=sys.stderr)
-        return 128 + err.signum
+        return signal_exit_code(err.signum)
     except Exception as err:  # an internal error: one line, no traceback unless --debug
         if args.debug:
             raise

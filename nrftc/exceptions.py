@@ -16,8 +16,62 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 
+#: Every command's exit codes, the README's table (``nrftc run``, ``check``, ``view``, ``sweep``, the scorecard):
+#: success.
+EXIT_OK = 0
+#: a run failed: a controller stopped early (the manifest says ``partial``), a write failed during the run
+#: (``failed``), or an internal error.
+EXIT_RUN_FAILED = 1
+#: bad input: config, URDF, arguments, a damaged run folder, an output location found unwritable or too full
+#: before any work.
+EXIT_BAD_INPUT = 2
+#: stopped by SIGHUP (128 + 1); the manifest says ``interrupted``.
+EXIT_SIGHUP = 129
+#: stopped by SIGINT (Ctrl-C, 128 + 2); the manifest says ``interrupted``.
+EXIT_SIGINT = 130
+#: stopped by SIGTERM (128 + 15); the manifest says ``interrupted``.
+EXIT_SIGTERM = 143
+
+
+def signal_exit_code(signum: int) -> int:
+    """The exit code of a command stopped by signal ``signum``: 128 + signum (130 SIGINT, 143 SIGTERM)."""
+    return 128 + int(signum)
+
+
 class NrftcError(Exception):
-    """Base class of every error nrftc raises on purpose."""
+    """Base class of every error nrftc raises on purpose.
+
+    Attributes:
+        cli_message: the message the ``nrftc`` command prints: the same as ``str(err)`` unless the error
+            names a remedy, which the library states as a keyword (``force=True``) and the command as its
+            option (``--force``).
+    """
+
+    @property
+    def cli_message(self) -> str:
+        """The one-line message for the command line (see the class docstring)."""
+        return str(self)
+
+
+class RemedyError(NrftcError):
+    """An error whose message ends with a remedy, named as the library's keyword or as the command's option.
+
+    Args:
+        detail: what is wrong, in one line.
+        api_remedy: the remedy for a library caller, e.g. ``pass force=True to overwrite, or another out_dir``.
+        cli_remedy: the same for the command line, e.g. ``use --force to overwrite, or --out``.
+    """
+
+    def __init__(self, detail: str, api_remedy: str = "", cli_remedy: str = ""):
+        self.detail = detail
+        self.api_remedy = api_remedy
+        self.cli_remedy = cli_remedy or api_remedy
+        super().__init__(f"{detail}; {api_remedy}" if api_remedy else detail)
+
+    @property
+    def cli_message(self) -> str:
+        """The message with the command's option as the remedy."""
+        return f"{self.detail}; {self.cli_remedy}" if self.cli_remedy else self.detail
 
 
 def closest(name: str, candidates: Iterable[str], n: int = 1) -> list[str]:
@@ -354,25 +408,27 @@ class OutputError(NrftcError, OSError):
         self.path = str(path)
         self.cause = cause
         self.during_run = during_run
-        self.exit_code = 1 if during_run else 2
+        self.exit_code = EXIT_RUN_FAILED if during_run else EXIT_BAD_INPUT
         Exception.__init__(self, f"{self.path}: cannot write: {cause}")
 
     def __str__(self) -> str:  # OSError would format (errno, strerror)
         return str(self.args[0])
 
 
-class IncompleteRunError(NrftcError, RuntimeError):
-    """A run directory whose manifest (``run.json``) is missing or does not say ``complete``.
+class IncompleteRunError(RemedyError, RuntimeError):
+    """A run directory whose manifest (``run.json``) is missing or does not say ``complete`` (or ``partial``).
 
     Attributes:
         run_dir: the directory.
         status: the manifest's status (``running``, ``failed``, ``interrupted``), or ``None`` without a manifest.
     """
 
-    def __init__(self, run_dir: str | os.PathLike[str], status: str | None, detail: str):
+    def __init__(
+        self, run_dir: str | os.PathLike[str], status: str | None, detail: str, api_remedy: str = "", cli_remedy: str = ""
+    ):
         self.run_dir = str(run_dir)
         self.status = status
-        super().__init__(f"{self.run_dir}: {detail}")
+        super().__init__(f"{self.run_dir}: {detail}", api_remedy, cli_remedy)
 
 
 class Terminated(BaseException):

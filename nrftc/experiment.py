@@ -38,16 +38,20 @@ import numpy as np
 
 from ._io import atomic_write_text, free_disk_bytes, os_cause
 from .config import apply_overrides, build_experiment, load_experiment
-from .exceptions import NrftcError, OutputError, PlaybackError, Terminated
-from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run
+from .exceptions import NrftcError, OutputError, PlaybackError, RemedyError, Terminated
+from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run, run_status
 from .metrics import compute_metrics
 from .report import format_report
 from .scenario import Experiment
 from .simulation import SimulationLog
 
 
-class RunDirExists(NrftcError, FileExistsError):
-    """The run directory exists and is not empty (pass force=True / --force to reuse it)."""
+class RunDirExists(RemedyError, FileExistsError):
+    """The run directory exists and is not empty (pass force=True / --force to reuse it).
+
+    The message names the library's keywords (``force=True``, ``out_dir``) raised from
+    :func:`run_experiment`; the command prints its options (``--force``, ``--out``): ``cli_message``.
+    """
 
 
 @dataclass
@@ -74,6 +78,11 @@ class ExperimentResult:
     def ok(self) -> bool:
         """True if every controller ran to the end."""
         return not self.failures
+
+    @property
+    def status(self) -> str:
+        """The run's final manifest status: ``complete``, or ``partial`` when a controller stopped early."""
+        return run_status({name: str(log.status) for name, log in self.logs.items()})
 
 
 def _to_builtin(obj: Any) -> Any:
@@ -123,14 +132,19 @@ def make_run_dir(name: str, out_dir: str | os.PathLike | None, base: str, force:
 def _prepare_run_dir(run: Path, force: bool) -> Path:
     if run.exists() or run.is_symlink():
         if not run.is_dir():
-            raise RunDirExists(f"{run}: exists and is not a folder")
+            raise RunDirExists(f"{run}: exists and is not a folder", "choose another out_dir", "choose another --out")
         if _non_empty(run):
             if not force:
-                raise RunDirExists(f"{run}: run directory exists and is not empty; use --force to overwrite or --out")
+                raise RunDirExists(
+                    f"{run}: run directory exists and is not empty",
+                    "pass force=True to replace the previous run in it, or another out_dir",
+                    "use --force to overwrite or --out",
+                )
             if read_manifest(run) is None:
                 raise RunDirExists(
-                    f"{run}: not empty and holds no {MANIFEST}: not an nrftc run directory; --force replaces only a "
-                    "previous nrftc run, choose another --out"
+                    f"{run}: not empty and holds no {MANIFEST}: not an nrftc run directory",
+                    "force=True replaces only a previous nrftc run, choose another out_dir",
+                    "--force replaces only a previous nrftc run, choose another --out",
                 )
             remove_previous_run(run)
     run.mkdir(parents=True, exist_ok=True)
@@ -292,7 +306,7 @@ def run_experiment(
         with contextlib.suppress(OSError):  # a full disk may refuse even this: the manifest then says running
             manifest.finish(status, why)
         raise
-    manifest.finish("complete")
+    manifest.finish(result.status, "; ".join(result.failures))
     result.files.append(manifest.path)
     return result
 

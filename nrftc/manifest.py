@@ -4,11 +4,18 @@
 every file before writing it (so that a run killed mid-write still lists it), and
 rewrites it last with the final status:
 
-* ``complete``: every file was written; the only status readers accept by default;
-* ``failed``: an error stopped the run (the message says which and where);
+* ``complete``: every file was written and every controller ran to the end (exit code 0);
+* ``partial``: every file was written, but at least one controller stopped early (a singular
+  law, divergence): ``controllers`` gives each one's log status (``ok``, ``singular``,
+  ``diverged``) and ``message`` why; its log ends where it stopped (exit code 1). Readers
+  accept it like ``complete`` (the figures and report show the stop);
+* ``failed``: an error stopped the run (the message says which and where; exit code 1);
 * ``interrupted``: SIGINT, SIGTERM or SIGHUP stopped it; each controller in
-  ``controllers`` had finished and its log is complete;
+  ``controllers`` had finished and its log is complete (exit code 130, 143 or 129);
 * ``running``: still being written, or the process was killed (SIGKILL, power loss).
+
+:data:`EXIT_CODES` is that table in code: every command (``nrftc run``, the scorecard, ``nrftc
+sweep``) takes its exit code from the status it wrote, with :func:`exit_code`.
 
 Every write is atomic (:mod:`nrftc._io`). ``--force`` removes exactly the files a
 previous manifest lists (:func:`remove_previous_run`), never anything else.
@@ -29,14 +36,53 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 from ._io import atomic_write_text, os_cause
-from .exceptions import IncompleteRunError, OutputError
+from .exceptions import (
+    EXIT_OK,
+    EXIT_RUN_FAILED,
+    EXIT_SIGINT,
+    IncompleteRunError,
+    OutputError,
+    signal_exit_code,
+)
 
 #: the manifest's file name inside a run directory
 MANIFEST = "run.json"
 #: the manifest's format tag
 FORMAT = "nrftc-run/1"
 #: the statuses a manifest may have
-STATUSES = ("running", "complete", "failed", "interrupted")
+STATUSES = ("running", "complete", "partial", "failed", "interrupted")
+#: the statuses whose run wrote every file (what readers such as ``nrftc view`` accept without ``--incomplete``)
+FINISHED = ("complete", "partial")
+#: final status -> the command's exit code (``interrupted``: 130 for SIGINT; see :func:`exit_code`)
+EXIT_CODES = {
+    "complete": EXIT_OK,
+    "partial": EXIT_RUN_FAILED,
+    "failed": EXIT_RUN_FAILED,
+    "interrupted": EXIT_SIGINT,
+}
+
+
+def exit_code(status: str, signum: int | None = None) -> int:
+    """The exit code of a command whose run ended with manifest ``status`` (the README's table).
+
+    Args:
+        status: ``complete``, ``partial``, ``failed`` or ``interrupted``.
+        signum: for ``interrupted``, the signal that stopped it (default SIGINT: 130; SIGTERM: 143).
+
+    Raises:
+        ValueError: not a final status.
+    """
+    if status not in EXIT_CODES:
+        raise ValueError(f"status {status!r}: expected one of {', '.join(EXIT_CODES)}")
+    if status == "interrupted" and signum is not None:
+        return signal_exit_code(signum)
+    return EXIT_CODES[status]
+
+
+def run_status(controller_statuses: dict[str, str]) -> str:
+    """The final status of a run that wrote every file: ``complete`` if every controller's log is ``ok``, else
+    ``partial``."""
+    return "complete" if all(v == "ok" for v in controller_statuses.values()) else "partial"
 #: largest manifest read [bytes] (a real one is a few KiB)
 MAX_MANIFEST_BYTES = 1 << 20
 #: space [bytes] held in reserve (``.run.json.reserve``) during a run, freed to write the final status on a full disk
@@ -172,7 +218,7 @@ class RunManifest:
         self.write()
 
     def finish(self, status: str, message: str = "") -> None:
-        """Write the final status (``complete``, ``failed`` or ``interrupted``) and the finish time.
+        """Write the final status (``complete``, ``partial``, ``failed`` or ``interrupted``) and the finish time.
 
         On a full disk the space held in reserve since :meth:`start` is freed for this write.
 
@@ -241,14 +287,20 @@ def describe_incomplete(data: dict[str, Any] | None) -> str:
 
 
 def require_complete(run_dir: str | os.PathLike) -> dict[str, Any]:
-    """The manifest of a run directory that finished; refuse any other.
+    """The manifest of a run directory that finished writing (``complete`` or ``partial``); refuse any other.
 
     Raises:
-        IncompleteRunError: no manifest, an unreadable one, or a status other than ``complete``.
+        IncompleteRunError: no manifest, an unreadable one, or a status other than ``complete`` or ``partial``.
     """
     data = read_manifest(run_dir)
-    if data is None or data["status"] != "complete":
-        raise IncompleteRunError(run_dir, None if data is None else data["status"], describe_incomplete(data))
+    if data is None or data["status"] not in FINISHED:
+        raise IncompleteRunError(
+            run_dir,
+            None if data is None else data["status"],
+            describe_incomplete(data),
+            "incomplete=True reads the finished controllers' logs",
+            "`--incomplete` shows the finished controllers",
+        )
     return data
 
 
@@ -327,14 +379,18 @@ def _alive(pid: Any) -> bool:
 
 
 __all__ = [
+    "EXIT_CODES",
+    "FINISHED",
     "FORMAT",
     "MANIFEST",
     "STATUSES",
     "RunManifest",
     "config_hash",
     "describe_incomplete",
+    "exit_code",
     "read_manifest",
     "remove_previous_run",
     "require_complete",
+    "run_status",
     "versions",
 ]

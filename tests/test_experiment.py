@@ -219,15 +219,43 @@ def test_a_failing_controller_does_not_stop_the_others(tmp_path):
     assert res.logs["NRFTC"].t.shape == (301,)
     assert (tmp_path / "run" / "FTSMC.npz").is_file()
     assert "Runs that stopped early" in (tmp_path / "run" / "report.md").read_text()
+    # the manifest says what the exit code says: partial (every file written, a controller stopped early)
+    from nrftc.manifest import exit_code, read_manifest, require_complete
+
+    man = read_manifest(tmp_path / "run")
+    assert res.status == "partial" and man["status"] == "partial" and exit_code(man["status"]) == 1
+    assert man["controllers"] == {"FTSMC": "singular", "NRFTC": "ok"}
+    assert man["message"].startswith("FTSMC: stopped at t = 0.0000 s")
+    assert require_complete(tmp_path / "run") == man  # readers accept it: every file was written
 
 
 def test_run_dir_exists(tmp_path):
     rd = tmp_path / "run"
     rd.mkdir()
     (rd / "keep.txt").write_text("mine")
-    with pytest.raises(RunDirExists, match="--force"):
+    with pytest.raises(RunDirExists, match="force=True") as info:
         run_experiment(PAPER, rd, overrides=["sim.T=0.3", "output.transient=0.1"], html=False, figures=False)
     assert [p.name for p in rd.iterdir()] == ["keep.txt"]
+    # the library names its keywords, the command its options
+    assert "--force" not in str(info.value) and "--out" not in str(info.value) and "out_dir" in str(info.value)
+    assert "--force" in info.value.cli_message and "force=True" not in info.value.cli_message
+
+
+def test_the_readme_library_example_runs_twice(tmp_path, monkeypatch):
+    """The README's run_experiment line, run twice in one folder (issue 23, item 6)."""
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    line = next(ln for ln in readme.splitlines() if "nrftc.run_experiment(" in ln)
+    call = re.search(r"nrftc\.run_experiment\((.*)\)", line).group(1)
+    assert "force=True" in call, line
+    monkeypatch.chdir(ROOT)
+    args = eval(f"(lambda *a, **k: (a, k))({call})")  # the README's own arguments
+    (config,), kw = args
+    kw["out_dir"] = tmp_path / "x"
+    for _ in range(2):
+        res = run_experiment(config, overrides=["sim.T=0.2", "output.transient=0.1"], html=False, figures=False, **kw)
+        assert res.ok and res.status == "complete"
 
 
 def test_bad_config_creates_no_run_dir(tmp_path):

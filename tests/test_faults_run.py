@@ -84,7 +84,7 @@ def assert_log_complete(path: Path, n: int) -> None:
 
 
 @pytest.mark.parametrize(
-    "sig, code, name", [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGINT, 130, None), (signal.SIGHUP, 129, "SIGHUP")]
+    "sig, code, name", [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGINT, 130, "SIGINT"), (signal.SIGHUP, 129, "SIGHUP")]
 )
 def test_signal_mid_run_keeps_finished_logs_and_marks_interrupted(tmp_path, sig, code, name):
     out = tmp_path / "run"
@@ -98,7 +98,7 @@ def test_signal_mid_run_keeps_finished_logs_and_marks_interrupted(tmp_path, sig,
             proc.kill()
     assert proc.returncode == code, err
     lines = err.strip().splitlines()
-    assert lines == [f"nrftc: interrupted ({name})" if name else "nrftc: interrupted"], err
+    assert lines == [f"nrftc: interrupted ({name})"], err
     man = read_manifest(out)
     assert man is not None and man["status"] == "interrupted" and "stopped by" in man["message"]
     finished = list(man["controllers"])
