@@ -110,10 +110,51 @@ def _joint_names_v(robot: Any) -> list[str]:
     return names
 
 
+def configured_events(resolved: dict[str, Any]) -> list[tuple[str, str, float]]:
+    """The timed events a resolved config declares: ``(key path, what, onset [s])`` each.
+
+    The human force's and the joint disturbance's ``t_on`` and the plant push's ``t_on`` (the keys the
+    built-in models use; a model without one starts at t = 0 and is not listed).
+    """
+    out: list[tuple[str, str, float]] = []
+    for key, what in (("human_force", "the human force"), ("disturbance", "the joint disturbance")):
+        t_on = (resolved.get(key) or {}).get("t_on")
+        if isinstance(t_on, (int, float)) and (resolved.get(key) or {}).get("type") not in (None, "none"):
+            out.append((f"{key}.t_on", what, float(t_on)))
+    push = ((resolved.get("plant") or {}).get("push")) or {}
+    if isinstance(push, dict) and isinstance(push.get("t_on"), (int, float)) and push.get("type") not in (None, "none"):
+        out.append(("plant.push.t_on", "the push", float(push["t_on"])))
+    return out
+
+
+def timing_warnings(exp: Any) -> list[str]:
+    """One-line warnings about windows and events a run is too short for (from the resolved config).
+
+    A run not longer than ``output.transient`` (its "after" metrics are then over the whole run, labelled
+    so), and every configured event (:func:`configured_events`) that starts at or after ``sim.T`` (it never
+    acts).
+    """
+    from .metrics import after_label
+
+    T = float(exp.sim.T)
+    transient = float(exp.output["transient"])
+    out: list[str] = []
+    if T <= transient:
+        out.append(
+            f"the run (sim.T = {T:g} s) is not longer than output.transient = {transient:g} s: the 'after' metrics "
+            f"are {after_label(transient, True)}"
+        )
+    for key, what, t_on in configured_events(exp.resolved):
+        if t_on >= T:
+            out.append(f"{key} = {t_on:g} s is not before the run's end (sim.T = {T:g} s): {what} never acts")
+    return out
+
+
 def preflight_warnings(exp: Any, report: PathReport | None = None) -> list[str]:
     """One-line warnings about a run before it starts (empty if none).
 
-    Checks: the start near a joint limit (within :data:`NEAR_LIMIT` of the range) or a singularity
+    Checks: the timing (:func:`timing_warnings`: a run shorter than its transient, an event after its end),
+    the start near a joint limit (within :data:`NEAR_LIMIT` of the range) or a singularity
     (sigma_min(J) below :data:`NEAR_SINGULAR` x the threshold); the end effector's start under the base
     plane (z < 0 in the root frame); the trajectory beyond reach (IK fails), near a singularity, or
     needing joint speeds beyond the URDF velocity limits.
@@ -127,7 +168,7 @@ def preflight_warnings(exp: Any, report: PathReport | None = None) -> list[str]:
     robot = exp.robot
     if report is None:
         report = follow_trajectory(exp)
-    out: list[str] = []
+    out: list[str] = timing_warnings(exp)
     ang = joint_angles(robot, exp.q0)
     names = _joint_names_v(robot)
     for j in robot.model.joints[1:]:
@@ -201,10 +242,19 @@ def reachability_report(exp: Any, samples: int = 200) -> tuple[bool, list[str]]:
     x0 = robot.task_coordinates(exp.q0)
     e0 = robot.task.error(x0, exp.reference(0.0)[0])
     lines = [
-        f"start: {describe_q(robot, exp.q0)}; initial task error |e(0)| = {np.linalg.norm(e0):.4g}",
+        f"start: {describe_q(robot, exp.q0)}; initial task error |e(0)| = {_norm_with_unit(robot.task.axes, e0)}",
         f"IK reaches all {samples} samples of the trajectory over T = {exp.sim.T:g} s",
         f"smallest singular value of J along the path: {rep.sigma_min:.4g} at t = {rep.sigma_t:.3f} s "
         f"(regularization below {robot.sigma_threshold:g}: {rep.regularized} samples)",
     ]
     lines += [f"warning: {w}" for w in preflight_warnings(exp, rep)]
     return True, lines
+
+
+def _norm_with_unit(axes: Any, e: np.ndarray) -> str:
+    """|e| with its unit: one norm per kind of axis (``0.1 m``, ``0.1 m, 0.02 rad``)."""
+    lin = [i for i, a in enumerate(axes) if not str(a).startswith("r")]
+    rot = [i for i, a in enumerate(axes) if str(a).startswith("r")]
+    e = np.asarray(e, float)
+    parts = [f"{np.linalg.norm(e[idx]):.4g} {unit}" for idx, unit in ((lin, "m"), (rot, "rad")) if idx]
+    return " (translation), ".join(parts) + (" (rotation)" if lin and rot else "")

@@ -15,7 +15,6 @@ import reprlib
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-
 #: Every command's exit codes, the README's table (``nrftc run``, ``check``, ``view``, ``sweep``, the scorecard):
 #: success.
 EXIT_OK = 0
@@ -424,7 +423,12 @@ class IncompleteRunError(RemedyError, RuntimeError):
     """
 
     def __init__(
-        self, run_dir: str | os.PathLike[str], status: str | None, detail: str, api_remedy: str = "", cli_remedy: str = ""
+        self,
+        run_dir: str | os.PathLike[str],
+        status: str | None,
+        detail: str,
+        api_remedy: str = "",
+        cli_remedy: str = "",
     ):
         self.run_dir = str(run_dir)
         self.status = status

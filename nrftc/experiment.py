@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ._io import atomic_write_text, free_disk_bytes, os_cause
+from .checks import configured_events
 from .config import apply_overrides, build_experiment, load_experiment
 from .exceptions import NrftcError, OutputError, PlaybackError, RemedyError, Terminated
 from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run, run_status
@@ -345,21 +346,22 @@ def _run(
             failures.append(log.message)
             say(f"{ctrl.name}: FAILED: {log.message}")
         else:
-            rms = ", ".join(f"{a}={v:.3g}" for a, v in zip(robot.task.axes, mt["rms"]))
-            say(
-                f"{ctrl.name}: ok in {log.wall_time:.2f} s; RMS {rms}; max |e| after {exp.output['transient']:g} s: "
-                + ", ".join(f"{v:.3g}" for v in mt["max_abs_after"])
-            )
+            say(summary_line(exp, ctrl.name, mt))
     drawable = {k: v for k, v in logs.items() if len(v.t) >= 2}
     if want_figures and drawable:
         from .plots import write_figures
 
-        t_on = getattr(exp.human_force, "t_on", None)
+        t_on = next((t for key, _, t in configured_events(exp.resolved) if key == "human_force.t_on"), None)
         fig_dir = run_dir / "figures"
         tick = _stage(progress, "writing figures/")
         with _writing(fig_dir, manifest, record=False):  # a folder: its files are recorded once written
             written = write_figures(
-                drawable, robot.task.axes, fig_dir, transient=exp.output["transient"], t_force_on=t_on
+                drawable,
+                robot.task.axes,
+                fig_dir,
+                transient=exp.output["transient"],
+                t_force_on=t_on,
+                paper_figures=exp.output.get("paper_figures") or (),
             )
         tick()
         manifest.wrote(written)
@@ -384,6 +386,27 @@ def _run(
     return ExperimentResult(run_dir=run_dir, metrics=metrics, logs=logs, failures=failures, experiment=exp, files=files)
 
 
+def _axis_values(axes: Sequence[str], values: Sequence[float], fmt: str = ".3g") -> str:
+    """``x=0.0122 m, y=0.00221 m``: one value per task axis with its unit."""
+    return ", ".join(f"{a}={v:{fmt}} {'rad' if a.startswith('r') else 'm'}" for a, v in zip(axes, values))
+
+
+def summary_line(exp: Experiment, name: str, mt: dict) -> str:
+    """The one-line summary ``nrftc run`` prints for a controller that ran to the end.
+
+    Its window is the one the metrics used (``after_from``, ``after_whole_run``; :func:`nrftc.metrics.after_window`),
+    so a run shorter than the transient says "over the whole run", never a window that does not exist.
+    """
+    from .metrics import after_label
+
+    axes = exp.robot.task.axes
+    window = after_label(float(mt["transient"]), bool(mt["after_whole_run"]), float(mt["duration"]))
+    return (
+        f"{name}: ok in {mt['wall_time']:.2f} s; RMS {_axis_values(axes, mt['rms'])}; max |e| {window}: "
+        f"{_axis_values(axes, mt['max_abs_after'])}"
+    )
+
+
 def _stage(on: bool, what: str):
     """Print a stage line on stderr (when ``on``: a terminal, not --quiet); return a callable that prints its time."""
     import time
@@ -395,4 +418,4 @@ def _stage(on: bool, what: str):
     return lambda: print(f"nrftc: {what}: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
 
-__all__ = ["ExperimentResult", "RunDirExists", "format_report", "run_controller", "run_experiment"]
+__all__ = ["ExperimentResult", "RunDirExists", "format_report", "run_controller", "run_experiment", "summary_line"]

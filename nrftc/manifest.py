@@ -83,6 +83,8 @@ def run_status(controller_statuses: dict[str, str]) -> str:
     """The final status of a run that wrote every file: ``complete`` if every controller's log is ``ok``, else
     ``partial``."""
     return "complete" if all(v == "ok" for v in controller_statuses.values()) else "partial"
+
+
 #: largest manifest read [bytes] (a real one is a few KiB)
 MAX_MANIFEST_BYTES = 1 << 20
 #: space [bytes] held in reserve (``.run.json.reserve``) during a run, freed to write the final status on a full disk

@@ -4,7 +4,10 @@ Per task axis (lists of length m, in task-axis order):
 
 * ``rms``: root mean square of e over the whole run (the paper's RMS(e_i)) [m or rad];
 * ``mean_abs``: mean |e| over the whole run (the paper's "average tracking error");
-* ``rms_after``, ``max_abs_after``: RMS and max |e| over ``t >= transient``;
+* ``rms_after``, ``max_abs_after``: RMS and max |e| over ``t >= transient`` or, when the run ends
+  before that (fewer than two samples there), over the whole run: ``after_from`` [s] is where the
+  window starts and ``after_whole_run`` says which (:func:`after_window`; the same window for the
+  chattering metrics below);
 * ``settling_time``: the first time after which |e_i| stays inside ``settling_tol``
   for the rest of the run (None if it never settles) [s];
 * ``chattering_tv``: total variation of Fx per second, ``sum |Fx[k+1] - Fx[k]| / T`` [N/s];
@@ -114,6 +117,38 @@ def dominant_oscillation(x: np.ndarray, dt: float) -> tuple[float, float]:
     return amplitude, float((k + d) / (n * dt))
 
 
+def after_window(t: np.ndarray, transient: float) -> tuple[np.ndarray, float, bool]:
+    """The samples of the "after the transient" window: ``t >= transient``, or the whole run when it ends first.
+
+    Args:
+        t: sample times (N,) [s].
+        transient: start of the window [s].
+
+    Returns:
+        ``(mask, start, whole_run)``: the samples (N,) bool, where the window starts [s], and True when the
+        run has fewer than two samples at ``t >= transient`` and the window is the whole run.
+    """
+    t = np.asarray(t, float)
+    after = t >= transient
+    if np.count_nonzero(after) >= 2 or t.size == 0:
+        return after, float(transient), False
+    return np.ones(t.shape, bool), float(t[0]), True
+
+
+def after_label(transient: float, whole_run: bool, T: float | None = None) -> str:
+    """How a summary names the "after" window: ``after 2 s``, or ``over the whole run`` (shorter than the transient).
+
+    Args:
+        transient: the configured transient [s].
+        whole_run: the window is the whole run (:func:`after_window`).
+        T: the run's length [s], named when given.
+    """
+    if not whole_run:
+        return f"after {transient:g} s"
+    length = f"T = {T:g} s, " if T is not None else ""
+    return f"over the whole run ({length}shorter than the {transient:g} s transient)"
+
+
 def compute_metrics(
     log,
     *,
@@ -148,9 +183,7 @@ def compute_metrics(
         return out
     dt = float(t[1] - t[0])
     T = float(t[-1] - t[0])
-    after = t >= transient
-    if not after.any():  # a run shorter than the transient window: use its last 10 %
-        after = t >= t[0] + 0.9 * (t[-1] - t[0])
+    after, after_from, whole_run = after_window(t, transient)
     out["axes"] = list(task_axes)
     out["rms"] = np.sqrt(np.mean(e**2, axis=0)).tolist()
     out["mean_abs"] = np.mean(np.abs(e), axis=0).tolist()
@@ -159,6 +192,8 @@ def compute_metrics(
     out["settling_time"] = [settling_time(t, e[:, i], settling_tol) for i in range(e.shape[1])]
     out["settling_tol"] = settling_tol
     out["transient"] = transient
+    out["after_from"] = after_from
+    out["after_whole_run"] = whole_run
     out["chattering_tv"] = (np.sum(np.abs(np.diff(Fx, axis=0)), axis=0) / max(T, 1e-12)).tolist()
     out["chattering_hf"] = [high_frequency_fraction(Fx[after, i], dt, chattering_cutoff) for i in range(Fx.shape[1])]
     out["chattering_cutoff"] = chattering_cutoff

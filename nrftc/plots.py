@@ -10,7 +10,13 @@
 
 Every time plot marks where a run that stopped early ended (a dotted line in its colour, named in
 the legend); the path plot marks it with a cross. Controllers are drawn widest first and dashed or
-thin after, and the desired trace on top, so no curve hides another; legends sit above the axes.
+thin after, the most chattering trace of an axis lowest and the smoothest on top (a band never
+hides a line), and the desired trace on top, so no curve hides another; legends sit above the axes.
+Every axis label ends with its unit in brackets (``[-]`` for a dimensionless one). A window that
+does not exist in the run (the "after the transient" column of Fig. 4 in a run shorter than the
+transient, Fig. 8's window after a force that never starts) is not drawn over an empty axis: the
+figure says what it shows instead. Only the figures a config names in ``output.paper_figures`` say
+"cf. paper Fig. N" (Figs. 2-6 are Section V-A's case, Figs. 7-8 Section V-B's).
 """
 
 from __future__ import annotations
@@ -104,13 +110,50 @@ def _legend(fig, ax) -> None:
     )
 
 
+def _zorders(series: list[np.ndarray]) -> list[float]:
+    """Drawing order of one axis's traces: the one with the largest total variation lowest, the smoothest on top.
+
+    Args:
+        series: one 1-D array per controller.
+
+    Returns:
+        A zorder per trace, in (2, 3): a chattering band is drawn under a smooth line it would hide.
+    """
+    tv = [float(np.nansum(np.abs(np.diff(x)))) if len(x) > 1 else 0.0 for x in series]
+    rank = np.argsort(np.argsort(-np.asarray(tv), kind="stable"), kind="stable")
+    return [2.0 + float(r) / (len(series) + 1) for r in rank]
+
+
+def _paper(n: int, paper_figures) -> str:
+    """`` (cf. paper Fig. n)`` if the config reproduces that figure of the paper, else ``""``."""
+    return f" (cf. paper Fig. {n})" if paper_figures is None or n in paper_figures else ""
+
+
+def _zoom_window(t_end: float, t_force_on: float | None, transient: float, width: float = 0.5):
+    """Fig. 8's window ``(t0, t1, what)`` [s]: after the human force starts, else after the transient, else the
+    run's last ``width`` seconds, each only if the run reaches it (``what`` says which, for the title)."""
+    if t_force_on is not None and t_force_on < t_end:
+        return t_force_on, t_force_on + width, f"from t = {t_force_on:g} s (the human force starts)"
+    if transient < t_end:
+        why = "" if t_force_on is None else f"; the human force starts at {t_force_on:g} s, after the run"
+        return transient, transient + width, f"from t = {transient:g} s (the transient{why})"
+    t0 = max(0.0, t_end - width)
+    return t0, t_end, f"the last {t_end - t0:.3g} s of the run (it ends before the transient and the force)"
+
+
 def _unit(axis: str, kind: str) -> str:
     rot = axis.startswith("r")
     return {"pos": "rad" if rot else "m", "vel": "rad/s" if rot else "m/s", "force": "N m" if rot else "N"}[kind]
 
 
 def write_figures(
-    logs: dict, axes: tuple[str, ...], out_dir: Path, *, transient: float = 2.0, t_force_on: float | None = None
+    logs: dict,
+    axes: tuple[str, ...],
+    out_dir: Path,
+    *,
+    transient: float = 2.0,
+    t_force_on: float | None = None,
+    paper_figures=None,
 ) -> list[Path]:
     """Write the figures for the runs in ``logs`` (name -> SimulationLog) into ``out_dir``.
 
@@ -120,6 +163,8 @@ def write_figures(
         out_dir: the ``figures/`` folder (created).
         transient: start of the after-transient zoom [s].
         t_force_on: when the human force starts [s] (zoom window of Fig. 8), if known.
+        paper_figures: the paper's figure numbers (2-8) this case reproduces, named "cf. paper Fig. N" in
+            their titles; None: all of them.
 
     Returns:
         The written files.
@@ -131,17 +176,18 @@ def write_figures(
     names = list(logs)
     first = logs[names[0]]
 
-    def per_axis(fname: str, title: str, series, kind: str, desired=None):
+    def per_axis(fname: str, title: str, series, kind: str, desired=None, prefix: str = ""):
         fig, ax = plt.subplots(m, 1, figsize=(8, 2.4 * m + 0.6), sharex=True, squeeze=False)
         for i, a in enumerate(axes):
             axi = ax[i, 0]
-            for k, name in enumerate(names):
+            traces = [series(logs[name])[:, i] for name in names]
+            for k, (name, z) in enumerate(zip(names, _zorders(traces))):
                 lg = logs[name]
-                axi.plot(lg.t, series(lg)[:, i], label=name, **_style(k))
+                axi.plot(lg.t, traces[k], label=name, zorder=z, **_style(k))
                 _mark_stop(axi, lg, k, name, label=i == 0)
             if desired is not None:  # on top: the reference stays visible under close tracking
                 axi.plot(first.t, desired(first)[:, i], "k--", lw=1.0, label="desired", zorder=5)
-            axi.set_ylabel(f"{a} [{_unit(a, kind)}]")
+            axi.set_ylabel(f"{prefix}{a} [{_unit(a, kind)}]")
             axi.grid(alpha=0.3)
         ax[-1, 0].set_xlabel("t [s]")
         fig.suptitle(title)
@@ -153,45 +199,57 @@ def write_figures(
 
     per_axis(
         "fig2_position.png",
-        "Task position tracking (cf. paper Fig. 2)",
+        "Task position tracking" + _paper(2, paper_figures),
         lambda lg: lg.x,
         "pos",
         desired=lambda lg: lg.xd,
     )
     per_axis(
         "fig3_velocity.png",
-        "Task velocity tracking (cf. paper Fig. 3)",
+        "Task velocity tracking" + _paper(3, paper_figures),
         lambda lg: lg.edot + lg.xd_dot,
         "vel",
         desired=lambda lg: lg.xd_dot,
     )
 
-    # Fig. 4: errors, full run and after the transient
-    fig, ax = plt.subplots(m, 2, figsize=(11, 2.4 * m + 0.6), squeeze=False)
+    # Fig. 4: errors, full run and (when the run reaches it) after the transient
     t_last = max(float(lg.t[-1]) for lg in logs.values())
+    has_after = any(np.count_nonzero(lg.t >= transient) >= 2 for lg in logs.values())
+    cols = 2 if has_after else 1
+    fig, ax = plt.subplots(m, cols, figsize=(11 if has_after else 8, 2.4 * m + 0.6), squeeze=False)
     for i, a in enumerate(axes):
         for k, name in enumerate(names):
             lg = logs[name]
             ax[i, 0].plot(lg.t, lg.e[:, i], label=name, **_style(k))
-            sel = lg.t >= transient
-            ax[i, 1].plot(lg.t[sel], lg.e[sel, i], label=name, **_style(k))
             _mark_stop(ax[i, 0], lg, k, name, label=i == 0)
-            _mark_stop(ax[i, 1], lg, k, name, t_window=(transient, t_last))
-        for j in range(2):
+            if has_after:
+                sel = lg.t >= transient
+                ax[i, 1].plot(lg.t[sel], lg.e[sel, i], label=name, **_style(k))
+                _mark_stop(ax[i, 1], lg, k, name, t_window=(transient, t_last))
+        for j in range(cols):
             ax[i, j].set_ylabel(f"e_{a} [{_unit(a, 'pos')}]")
             ax[i, j].grid(alpha=0.3)
-    ax[0, 0].set_title("whole run")
-    ax[0, 1].set_title(f"after t = {transient:g} s")
-    ax[-1, 0].set_xlabel("t [s]")
-    ax[-1, 1].set_xlabel("t [s]")
-    fig.suptitle("Tracking errors (cf. paper Fig. 4)")
+    if has_after:
+        ax[0, 0].set_title("whole run")
+        ax[0, 1].set_title(f"after t = {transient:g} s")
+    else:
+        ax[0, 0].set_title(f"whole run (it ends at t = {t_last:.3g} s, before the {transient:g} s transient)")
+    for j in range(cols):
+        ax[-1, j].set_xlabel("t [s]")
+    fig.suptitle("Tracking errors" + _paper(4, paper_figures))
     _legend(fig, ax)
     p = out_dir / "fig4_errors.png"
     _save(fig, p)
     plt.close(fig)
     written.append(p)
 
-    per_axis("fig5_control.png", "Task-space control input Fx (cf. paper Fig. 5)", lambda lg: lg.Fx, "force")
+    per_axis(
+        "fig5_control.png",
+        "Task-space control input Fx" + _paper(5, paper_figures),
+        lambda lg: lg.Fx,
+        "force",
+        prefix="Fx_",
+    )
 
     # Fig. 6: path in the plane of the first two translational axes
     lin = [i for i, a in enumerate(axes) if not a.startswith("r")]
@@ -216,7 +274,7 @@ def write_figures(
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="best", framealpha=0.8)
-    ax.set_title("Path in the task plane (cf. paper Fig. 6)")
+    ax.set_title("Path in the task plane" + _paper(6, paper_figures))
     fig.tight_layout()
     p = out_dir / "fig6_path.png"
     _save(fig, p)
@@ -233,28 +291,30 @@ def write_figures(
         ax[i, 0].set_ylabel(f"|e_{a}| [{_unit(a, 'pos')}]")
         ax[i, 0].grid(alpha=0.3, which="both")
     ax[-1, 0].set_xlabel("t [s]")
-    fig.suptitle("Tracking errors, log scale (cf. paper Fig. 7)")
+    fig.suptitle("Tracking errors, log scale" + _paper(7, paper_figures))
     _legend(fig, ax)
     p = out_dir / "fig7_errors_log.png"
     _save(fig, p)
     plt.close(fig)
     written.append(p)
 
-    # Fig. 8: Fx zoom after the force starts
-    t0 = t_force_on if t_force_on is not None else transient
+    # Fig. 8: Fx zoom after the force starts (or the window the run has)
+    t0, t1, window = _zoom_window(t_last, t_force_on, transient)
     fig, ax = plt.subplots(m, 1, figsize=(8, 2.4 * m + 0.6), sharex=True, squeeze=False)
     for i, a in enumerate(axes):
+        sels = [(logs[name].t >= t0) & (logs[name].t <= t1) for name in names]
+        zs = _zorders([logs[name].Fx[sel, i] for name, sel in zip(names, sels)])
         for k, name in enumerate(names):
             lg = logs[name]
-            sel = (lg.t >= t0) & (lg.t <= t0 + 0.5)
-            ax[i, 0].plot(lg.t[sel], lg.Fx[sel, i], label=name, **_style(k))
-            _mark_stop(ax[i, 0], lg, k, name, t_window=(t0, t0 + 0.5), label=i == 0)
+            ax[i, 0].plot(lg.t[sels[k]], lg.Fx[sels[k], i], label=name, zorder=zs[k], **_style(k))
+            _mark_stop(ax[i, 0], lg, k, name, t_window=(t0, t1), label=i == 0)
         ax[i, 0].set_ylabel(f"Fx_{a} [{_unit(a, 'force')}]")
         ax[i, 0].grid(alpha=0.3)
     ax[-1, 0].set_xlabel("t [s]")
     stopped = [f"{n} (t = {float(logs[n].t[-1]):.3g} s)" for n in names if _stopped(logs[n]) and logs[n].t[-1] < t0]
     fig.suptitle(
-        f"Control inputs from t = {t0:g} s (chattering; cf. paper Fig. 8)"
+        f"Control inputs, {window}"
+        + (_paper(8, paper_figures) or " (chattering)")
         + (f"\nstopped before the window: {', '.join(stopped)}" if stopped else "")
     )
     _legend(fig, ax)

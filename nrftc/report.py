@@ -9,21 +9,31 @@ import numpy as np
 
 from ._io import md_code, md_text
 
+#: Table columns that hold no quantity (names, labels, verdicts), dimensionless by declaration; every other
+#: column header of ``report.md`` and ``scorecard.md`` ends with its unit in brackets (``[-]``: a ratio).
+LABEL_COLUMNS = frozenset({"controller", "axis", "unit", "status", "case", "success", "score (successes / cases)"})
 
-def _unit(axis: str) -> str:
+
+def axis_unit(axis: str) -> str:
+    """The unit of a task axis's error: ``rad`` for a rotational axis (``rx``, ``ry``, ``rz``), else ``m``."""
     return "rad" if axis.startswith("r") else "m"
 
 
-def _g(v: Any, unit: str = "") -> str:
-    if v is None:
-        return "-"
-    return f"{v:.4g} {unit}".strip()
+def axes_unit(axes: Sequence[str]) -> str | None:
+    """The one unit of every axis in ``axes`` (``m`` or ``rad``), or None when they mix both."""
+    units = {axis_unit(a) for a in axes}
+    return units.pop() if len(units) == 1 else None
+
+
+def _g(v: Any) -> str:
+    return "-" if v is None else f"{v:.4g}"
 
 
 def format_report(exp: Any, metrics: Mapping[str, dict], failures: Sequence[str]) -> str:
     """The ``report.md`` text.
 
-    Two tables: tracking errors per task axis (each value with its unit, m or rad), and per controller the
+    Two tables: tracking errors per task axis (the unit once, in the headers; a task mixing m and rad has a
+    ``unit`` column instead), and per controller the
     chattering, effort against the URDF effort limits, torque saturation, regularized steps, conditioning
     and joint-limit violations.
 
@@ -43,34 +53,43 @@ def format_report(exp: Any, metrics: Mapping[str, dict], failures: Sequence[str]
         "",
         "## Tracking errors (per axis)",
         "",
-        "| controller | axis | RMS [m or rad] | mean abs [m or rad] | RMS after [m or rad] | "
-        "max abs after [m or rad] | settling time [s] |",
-        "|---|---|---|---|---|---|---|",
     ]
     tr = exp.output["transient"]
+    one = axes_unit(axes)
+    u = f" [{one}]" if one else " [unit]"
+    head = ["controller", "axis", *([] if one else ["unit"]), f"RMS{u}", f"mean abs{u}", f"RMS after{u}"]
+    head += [f"max abs after{u}", "settling time [s]"]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     metrics = {md_text(k): v for k, v in metrics.items()}  # names from a file: escaped
+    whole = []
     for name, mt in metrics.items():
         if "rms" not in mt:
-            lines.append(f"| {name} | - | - | - | - | - | - |")
+            lines.append(f"| {name} |" + " - |" * (len(head) - 1))
             continue
+        if mt.get("after_whole_run"):
+            whole.append(name)
         for i, a in enumerate(axes):
-            u = _unit(a)
             st = mt["settling_time"][i]
-            lines.append(
-                f"| {name} | {a} | {_g(mt['rms'][i], u)} | {_g(mt['mean_abs'][i], u)} | {_g(mt['rms_after'][i], u)} | "
-                f"{_g(mt['max_abs_after'][i], u)} | {'never' if st is None else f'{st:.3f}'} |"
-            )
+            cells = [name, a, *([] if one else [axis_unit(a)]), _g(mt["rms"][i]), _g(mt["mean_abs"][i])]
+            cells += [_g(mt["rms_after"][i]), _g(mt["max_abs_after"][i]), "never" if st is None else f"{st:.3f}"]
+            lines.append("| " + " | ".join(cells) + " |")
     tol = exp.output["settling_tol"]
+    after = f"'after' = t >= {tr:g} s"
+    if whole:
+        after += (
+            f" (the run of {', '.join(whole)} ends before it: their 'after' columns are over the whole run, "
+            f"T = {exp.sim.T:g} s)"
+        )
     lines += [
         "",
-        f"'after' = t >= {tr:g} s; settling time: when |e_i| enters the band {tol:g} m ({tol:g} rad on rotational "
+        f"{after}; settling time: when |e_i| enters the band {tol:g} m ({tol:g} rad on rotational "
         "axes) for good ('never': still outside at the end).",
         "",
         "## Chattering, effort, limits",
         "",
-        "| controller | status | TV(Fx) per s [N/s or N m/s] | HF power fraction [-] | RMS torque [N m] | "
-        "max torque / effort limit [-] | torque-saturated steps | regularized steps | min sigma(J) [-] | "
-        "joint-limit violations [steps] |",
+        f"| controller | status | TV(Fx) per s [{_tv_unit(axes)}] | HF power fraction [-] | RMS torque [N m] | "
+        "max torque / effort limit [-] | torque-saturated steps [steps] | regularized steps [steps] | "
+        "min sigma(J) [-] | joint-limit violations [steps] |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     eff = np.asarray(robot.effort_limit, dtype=float)
@@ -102,3 +121,9 @@ def format_report(exp: Any, metrics: Mapping[str, dict], failures: Sequence[str]
     if failures:
         lines += ["", "## Runs that stopped early", ""] + [f"- {md_text(f)}" for f in failures]
     return "\n".join(lines) + "\n"
+
+
+def _tv_unit(axes: Sequence[str]) -> str:
+    """The unit of Fx's total variation per second: N/s (translational axes), N m/s (rotational), or both."""
+    one = axes_unit(axes)
+    return {"m": "N/s", "rad": "N m/s"}.get(one or "", "N/s or N m/s")

@@ -27,6 +27,7 @@ config shorter than that it does nothing (the table says so).
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import os
@@ -39,7 +40,9 @@ import numpy as np
 
 from ._io import atomic_write_text
 from .config import apply_overrides, build_experiment, load_yaml
-from .metrics import compute_metrics
+from .exceptions import Terminated
+from .metrics import after_label, compute_metrics
+from .report import axes_unit
 
 #: success tolerance on the RMS of each task axis's error after the transient [m or rad]
 TOLERANCE = 1e-3
@@ -99,6 +102,7 @@ class Scorecard:
             (mean over the axes) [N/s], ``chattering_ap`` (mean over the axes, of s), ``s_amplitude`` (max).
         score: controller -> successes / cases.
         files: the files written.
+        unit: the unit of every task axis's error (``m`` or ``rad``), ``m or rad`` for a task mixing both.
     """
 
     name: str
@@ -109,15 +113,18 @@ class Scorecard:
     rows: list[dict[str, Any]]
     score: dict[str, float]
     files: list[Path] = field(default_factory=list)
+    unit: str = "m or rad"
 
     def table(self) -> str:
-        """The scorecard as Markdown: one row per case and controller, then the scores."""
+        """The scorecard as Markdown: one row per case and controller, then the scores; every column with its unit."""
+        u = self.unit
         lines = [
-            f"Success: the run finishes and the RMS of every task axis's error for t >= {self.transient:g} s is "
-            f"<= {self.tolerance:g} (m or rad).",
+            f"Success: the run finishes and the RMS of every task axis's error for t >= {self.transient:g} s (over "
+            f"the whole run when it ends before) is <= {self.tolerance:g} {u}.",
             "",
-            "| case | controller | success | RMS e after (worst axis) | max abs e after | TV(Fx) per s [N/s] | "
-            "AP(s) | s amplitude |",
+            f"| case | controller | success | RMS e after, worst axis [{u}] | max abs e after [{u}] | "
+            "TV(Fx) per s, mean over axes [N/s] | AP(s), mean over axes [(unit of s)^2/s^2] | "
+            "s amplitude, max over axes [unit of s] |",
             "|---|---|---|---|---|---|---|---|",
         ]
         for r in self.rows:
@@ -133,6 +140,12 @@ class Scorecard:
         n = len(self.cases)
         for c in self.controllers:
             lines.append(f"| {c} | {round(self.score[c] * n)} / {n} |")
+        lines += [
+            "",
+            "The unit of s is the surface's: m (rad on a rotational axis) for `nfts` and `nts` (NRFTC, NTSMC), m/s "
+            "(rad/s) for `fts`, `linear` and LSMC (`s = edot + ...`); AP is the mean square of ds/dt "
+            "(`nrftc/metrics.py`).",
+        ]
         return "\n".join(lines) + "\n"
 
 
@@ -151,6 +164,27 @@ def _row(case: str, controller: str, mt: dict[str, Any], tol: float) -> dict[str
         s_amplitude=float(max(mt["s_amplitude"])),
     )
     return row
+
+
+def _verdict(row: dict[str, Any], mt: dict[str, Any], tol: float, unit: str) -> str:
+    """One case's console verdict: success or failure, and why, in words and with units."""
+    if mt["status"] != "ok":
+        return f"fail: stopped early ({mt['status']}{': ' + mt['message'] if mt.get('message') else ''})"
+    if "rms_after" not in row:
+        return "fail: too few samples for the metrics"
+    rms, window = row["rms_after"], after_label(float(mt["transient"]), bool(mt["after_whole_run"]))
+    if row["success"]:
+        return f"success (RMS e {window}, worst axis: {rms:.3g} {unit} <= {tol:g} {unit})"
+    return f"fail (RMS e {window}, worst axis: {rms:.3g} {unit} > {tol:g} {unit})"
+
+
+def _stopped(err: BaseException) -> tuple[str, str]:
+    """The manifest status and message of a scorecard stopped by ``err`` (as :func:`~nrftc.run_experiment`)."""
+    if isinstance(err, KeyboardInterrupt):
+        return "interrupted", "stopped by SIGINT"
+    if isinstance(err, Terminated):
+        return "interrupted", str(err)
+    return "failed", f"{type(err).__name__}: {err}"
 
 
 def run_scorecard(
@@ -197,44 +231,57 @@ def run_scorecard(
     first = exps[0][1]
     rows: list[dict[str, Any]] = []
     names = [n for n, _ in first.controller_specs]
-    for case, exp in exps:
-        out = exp.output
-        for ctrl in exp.build_controllers():
-            log = exp.simulate(ctrl)
-            mt = compute_metrics(
-                log,
-                task_axes=exp.robot.task.axes,
-                transient=out["transient"],
-                settling_tol=out["settling_tol"],
-                chattering_cutoff=out["chattering_cutoff"],
-            )
-            row = _row(case.name, ctrl.name, mt, tolerance)
-            rows.append(row)
-            say(f"[{case.name}] {ctrl.name}: {'ok' if row['success'] else 'FAIL'} ({mt['status']})")
-    score = {c: sum(r["success"] for r in rows if r["controller"] == c) / len(cases) for c in names}
-    card = Scorecard(first.name, tolerance, first.output["transient"], cases, names, rows, score)
     if out_dir is None:
         stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         out_dir = Path(first.output["dir"]) / f"{first.name}-scorecard-{stamp}"
+    # the folder and its manifest before any run (exit 2 if unwritable), so that started/finished are true
     run = make_run_dir(first.name, out_dir, first.output["dir"], force)
     manifest = RunManifest.start(run, first.name, yaml.safe_dump(raw, sort_keys=False))  # so --force can replace it
-    md, js = run / "scorecard.md", run / "scorecard.json"
-    manifest.will_write(md)
-    manifest.will_write(js)
-    late = [c.name for c in cases if "plant.push" in c.overrides and c.overrides["plant.push"]["t_on"] >= first.sim.T]
-    note = (
-        f"\nThe push starts after the run ends (T = {first.sim.T:g} s): case 'push' is nominal here.\n" if late else ""
-    )
-    atomic_write_text(md, f"# Scorecard: {first.name}\n\n" + card.table() + note)
-    payload = {
-        "name": first.name,
-        "tolerance": tolerance,
-        "transient": card.transient,
-        "cases": [{"name": c.name, "description": c.description, "overrides": dict(c.overrides)} for c in cases],
-        "rows": rows,
-        "score": score,
-    }
-    atomic_write_text(js, json.dumps(payload, indent=2) + "\n")
+    unit = axes_unit(first.robot.task.axes) or "m or rad"
+    try:
+        for case, exp in exps:
+            out = exp.output
+            for ctrl in exp.build_controllers():
+                log = exp.simulate(ctrl)
+                mt = compute_metrics(
+                    log,
+                    task_axes=exp.robot.task.axes,
+                    transient=out["transient"],
+                    settling_tol=out["settling_tol"],
+                    chattering_cutoff=out["chattering_cutoff"],
+                )
+                row = _row(case.name, ctrl.name, mt, tolerance)
+                rows.append(row)
+                manifest.controller_done(f"{ctrl.name} [{case.name}]", str(mt["status"]))
+                say(f"[{case.name}] {ctrl.name}: {_verdict(row, mt, tolerance, unit)}")
+        score = {c: sum(r["success"] for r in rows if r["controller"] == c) / len(cases) for c in names}
+        card = Scorecard(first.name, tolerance, first.output["transient"], cases, names, rows, score, unit=unit)
+        md, js = run / "scorecard.md", run / "scorecard.json"
+        manifest.will_write(md)
+        manifest.will_write(js)
+        late = [
+            c.name for c in cases if "plant.push" in c.overrides and c.overrides["plant.push"]["t_on"] >= first.sim.T
+        ]
+        note = (
+            f"\nThe push starts after the run ends (T = {first.sim.T:g} s): case 'push' is nominal here.\n"
+            if late
+            else ""
+        )
+        atomic_write_text(md, f"# Scorecard: {first.name}\n\n" + card.table() + note)
+        payload = {
+            "name": first.name,
+            "tolerance": tolerance,
+            "transient": card.transient,
+            "cases": [{"name": c.name, "description": c.description, "overrides": dict(c.overrides)} for c in cases],
+            "rows": rows,
+            "score": score,
+        }
+        atomic_write_text(js, json.dumps(payload, indent=2) + "\n")
+    except BaseException as err:
+        status, why = _stopped(err)
+        with contextlib.suppress(OSError):
+            manifest.finish(status, why)
+        raise
     manifest.finish("complete")
     card.files = [md, js, manifest.path]
     return card

@@ -84,7 +84,8 @@ def assert_log_complete(path: Path, n: int) -> None:
 
 
 @pytest.mark.parametrize(
-    "sig, code, name", [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGINT, 130, "SIGINT"), (signal.SIGHUP, 129, "SIGHUP")]
+    "sig, code, name",
+    [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGINT, 130, "SIGINT"), (signal.SIGHUP, 129, "SIGHUP")],
 )
 def test_signal_mid_run_keeps_finished_logs_and_marks_interrupted(tmp_path, sig, code, name):
     out = tmp_path / "run"

@@ -13,7 +13,7 @@ A config has these sections (all key names as in the paper and the docs)::
     plant:     {sensing, delay: {sensing_delay, actuation_delay}, actuator, friction, payload, push, seed}
     sim:       {T, dt, control_dt, integrator, torque_limits, v_max}
     controllers: [{name, law, surface, robust, force_compensation, params: {...}, null_space}]
-    output:    {dir, figures, html, transient, settling_tol, chattering_cutoff, fps}
+    output:    {dir, figures, html, transient, settling_tol, chattering_cutoff, fps, paper_figures}
 
 Each section is a frozen dataclass in :mod:`nrftc.config.sections`, each key declared
 once there (default, validator, unit, doc) with the machinery of

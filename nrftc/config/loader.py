@@ -355,6 +355,20 @@ def _plant_parts(spec: PlantSection, robot: Robot, plant_model: pin.Model, cfg: 
         "frame": robot.ee_frame,
         "seed": cfg.seed,
     }
+    periods = round(cfg.sim.T / control_dt)  # control periods in the run
+    force_delay = (spec.sensing or {}).get("force_delay") if isinstance(spec.sensing, Mapping) else None
+    for key, d, what in (
+        ("delay.sensing_delay", spec.delay.sensing_delay, "the controller would never see a measurement"),
+        ("delay.actuation_delay", spec.delay.actuation_delay, "no command would ever reach the arm"),
+        ("sensing.force_delay", force_delay, "the controller would never see the force sensor"),
+    ):
+        if isinstance(d, int) and not isinstance(d, bool) and d >= max(periods, 1):
+            raise ConfigError(
+                f"plant.{key}",
+                d,
+                f"a delay of {d} control periods ({d * control_dt:g} s) is not shorter than the run (sim.T = "
+                f"{cfg.sim.T:g} s, {periods} periods of {control_dt:g} s): {what}; expected at most {periods - 1}",
+            )
     mapping = {
         "sensing": spec.sensing,
         "delay": {"sensing_delay": spec.delay.sensing_delay, "actuation_delay": spec.delay.actuation_delay},

@@ -61,6 +61,15 @@ def _elbow(value: Any, path: str) -> str:
     raise ConfigError(path, value, "must be positive or negative (the sign of elbow_joint)")
 
 
+def _paper_figures(value: Any, path: str) -> list[int]:
+    if not isinstance(value, list) or not all(isinstance(n, int) and not isinstance(n, bool) for n in value):
+        raise ConfigError(path, value, "expected a list of the paper's figure numbers, e.g. [2, 3, 4, 5, 6]")
+    bad = [n for n in value if not 2 <= n <= 8]
+    if bad:
+        raise ConfigError(path, value, f"figure {bad[0]} has no analogue here: the figures are 2 to 8")
+    return list(value)
+
+
 def _integrator(value: Any, path: str) -> str:
     from ..params import as_choice
     from ..simulation import INTEGRATORS
@@ -202,9 +211,15 @@ class OutputSection(Section):
     figures: bool = setting(True, check=flag, doc="write figures/")
     html: bool = setting(True, check=flag, doc="write playback.html")
     transient: float = setting(2.0, check=number(ge=0), unit="s", doc="metrics 'after' start here")
-    settling_tol: float = setting(1e-3, check=number(gt=0), doc="settling band on |e|")
+    settling_tol: float = setting(1e-3, check=number(gt=0), unit="m or rad", doc="settling band on |e|")
     chattering_cutoff: float = setting(50.0, check=number(gt=0), unit="Hz", doc="high-frequency power above this")
     fps: int = setting(30, check=integer(ge=1), unit="1/s", doc="playback frames per second")
+    paper_figures: Any = setting(
+        None,
+        check=_paper_figures,
+        emit="if_set",
+        doc="the paper's figures (2-8) this case reproduces: only those figures' titles say 'cf. paper Fig. N'",
+    )
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,197 @@
+"""Every output tells the truth (issue 23, the run side): windows, units, statuses and messages a user reads."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from nrftc.cli import main
+from nrftc.config import load_experiment
+from nrftc.exceptions import ConfigError
+from nrftc.experiment import run_experiment
+from nrftc.manifest import read_manifest
+from nrftc.metrics import after_window
+from nrftc.report import LABEL_COLUMNS
+from nrftc.scorecard import Perturbation, run_scorecard
+
+from .conftest import ROOT
+
+PAPER = ROOT / "configs" / "paper_table2.yaml"
+T3 = ROOT / "configs" / "paper_table3.yaml"
+UNIT = re.compile(r"\[[^\[\]]+\]$")  # a label or header ending with its unit in brackets ([-]: dimensionless)
+
+
+# --------------------------------------------------------------------------- item 1: short runs
+
+
+def test_after_window_is_the_whole_run_when_the_run_ends_before_the_transient():
+    t = np.linspace(0.0, 1.0, 11)
+    mask, start, whole = after_window(t, 2.0)
+    assert whole and start == 0.0 and mask.all()
+    mask, start, whole = after_window(t, 0.5)
+    assert not whole and start == 0.5 and mask.sum() == 6
+    assert after_window(t, 1.0)[2]  # one sample at t >= 1 s is no window
+
+
+def test_a_short_run_says_so_and_reports_the_whole_run(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(PAPER), "--out", str(out), "--set", "sim.T=1", "--no-html"]) == 0
+    text = capsys.readouterr().out
+    lines = text.splitlines()
+    warned = [ln for ln in lines if ln.startswith("warning:")]
+    assert any("sim.T = 1 s" in w and "output.transient = 2 s" in w and "whole run" in w for w in warned), text
+    assert any("human_force.t_on = 4 s" in w and "never acts" in w for w in warned), text
+    summary = next(ln for ln in lines if ln.startswith("NRFTC: ok"))
+    assert "over the whole run (T = 1 s, shorter than the 2 s transient)" in summary and "after 2 s" not in summary
+    mt = json.loads((out / "metrics.json").read_text())["NRFTC"]
+    assert mt["after_whole_run"] is True and mt["after_from"] == 0.0
+    with np.load(out / "NRFTC.npz") as z:  # over the whole run: the max is the initial error
+        assert mt["max_abs_after"] == pytest.approx(np.abs(z["e"]).max(axis=0).tolist())
+    report = (out / "report.md").read_text()
+    assert "'after' columns are over the whole run, T = 1 s" in report
+
+
+def test_a_run_longer_than_the_transient_keeps_its_window(tmp_path, capsys):
+    assert main(["run", str(PAPER), "--out", str(tmp_path / "r"), "--set", "sim.T=2.5", "--no-html"]) == 0
+    text = capsys.readouterr().out
+    assert "max |e| after 2 s: x=" in text and "whole run" not in text
+    assert "warning: human_force.t_on = 4 s" in text
+
+
+def test_figures_draw_no_window_the_run_does_not_have(tmp_path, monkeypatch):
+    """Fig. 4 has no empty 'after' column and Fig. 8 no empty window in a run shorter than both."""
+    from nrftc import plots
+
+    seen: dict[str, list] = {}
+    save = plots._save
+
+    def record(fig, path):
+        seen[path.name] = [(ax.get_title(), ax.get_xlabel(), ax.get_ylabel(), len(ax.lines)) for ax in fig.axes]
+        seen[path.name + ":title"] = fig._suptitle.get_text() if fig._suptitle else ""
+        save(fig, path)
+
+    monkeypatch.setattr(plots, "_save", record)
+    run_experiment(PAPER, tmp_path / "r", overrides=["sim.T=1"], html=False)
+    fig4 = seen["fig4_errors.png"]
+    assert len(fig4) == 2 and "before the 2 s transient" in fig4[0][0]  # one column: the whole run
+    assert all(n > 0 for *_, n in seen["fig8_control_zoom.png"])
+    assert "last 0.5 s of the run" in seen["fig8_control_zoom.png:title"]
+    # paper_table2 reproduces Figs. 2-6 only: Figs. 7 and 8 do not claim the paper's
+    assert (
+        "cf. paper" not in seen["fig7_errors_log.png:title"] and "cf. paper" not in seen["fig8_control_zoom.png:title"]
+    )
+    assert "cf. paper Fig. 4" in seen["fig4_errors.png:title"]
+
+
+def test_every_figure_axis_has_a_unit(tmp_path, monkeypatch):
+    """Item 8: every axis label of every figure ends with its unit in brackets; Fx is named alike in Figs. 5, 8."""
+    from nrftc import plots
+
+    labels: dict[str, list[str]] = {}
+
+    def record(fig, path):
+        labels[path.name] = [lab for ax in fig.axes for lab in (ax.get_xlabel(), ax.get_ylabel()) if lab]
+        assert all(ax.get_ylabel() for ax in fig.axes), path.name  # x is shared: labelled on the bottom row
+        assert any(ax.get_xlabel() for ax in fig.axes), path.name
+
+    monkeypatch.setattr(plots, "_save", record)
+    run_experiment(T3, tmp_path / "r", overrides=["sim.T=4.5"], html=False)
+    assert len(labels) == 7
+    for name, labs in labels.items():
+        for lab in labs:
+            assert UNIT.search(lab), f"{name}: {lab!r} has no unit"
+    assert [lab for lab in labels["fig5_control.png"] if lab.startswith("Fx_")] == [
+        lab for lab in labels["fig8_control_zoom.png"] if lab.startswith("Fx_")
+    ]
+
+
+def _headers(markdown: str) -> list[str]:
+    out = []
+    lines = markdown.splitlines()
+    for i, line in enumerate(lines[:-1]):
+        if line.startswith("|") and lines[i + 1].startswith("|---"):
+            out += [c.strip() for c in line.strip("|").split("|")]
+    return out
+
+
+def test_every_table_column_has_a_unit_or_is_a_label(tmp_path):
+    """Item 8/9: report.md and scorecard.md; units once in the headers, not repeated in the cells."""
+    res = run_experiment(PAPER, tmp_path / "r", overrides=["sim.T=2.5"], html=False, figures=False)
+    report = (res.run_dir / "report.md").read_text()
+    card = run_scorecard(PAPER, tmp_path / "sc", overrides=["sim.T=0.3"], cases=[Perturbation("nominal", "as is")])
+    table = card.files[0].read_text()
+    for name, text in (("report.md", report), ("scorecard.md", table)):
+        heads = _headers(text)
+        assert heads, name
+        for h in heads:
+            assert h in LABEL_COLUMNS or UNIT.search(h), f"{name}: column {h!r} has no unit"
+    assert "[m or rad]" not in report and "RMS [m]" in report
+    row = next(ln for ln in report.splitlines() if ln.startswith("| NRFTC | x |"))
+    assert " m |" not in row  # the unit is in the header, once
+
+
+# --------------------------------------------------------------------------- item 4: the scorecard
+
+
+def test_scorecard_manifest_and_console_tell_the_truth(tmp_path):
+    said: list[str] = []
+    cases = [
+        Perturbation("nominal", "as given"),
+        Perturbation("mass +20 %", "m", {"robot.model_error.mass_scale": 1.2}),
+    ]
+    card = run_scorecard(
+        T3, tmp_path / "sc", overrides=["sim.T=0.6", "output.transient=0.3"], cases=cases, echo=said.append
+    )
+    man = read_manifest(tmp_path / "sc")
+    assert man["status"] == "complete"
+    assert set(man["controllers"]) == {f"{c} [{k.name}]" for c in card.controllers for k in cases}
+    assert set(man["controllers"].values()) == {"ok"}
+    assert man["started"] <= man["finished"]
+    assert len(said) == 2 * len(card.controllers)
+    for line in said:
+        assert re.search(r": (success|fail) \(RMS e after 0.3 s, worst axis: \S+ m (<=|>) 0.001 m\)$", line), line
+        assert "FAIL (ok)" not in line
+
+
+def test_scorecard_manifest_started_before_the_runs(tmp_path, monkeypatch):
+    """The manifest is written before the first simulation: ``started`` is when the work began."""
+    from nrftc import scenario
+
+    seen = []
+    real = scenario.Experiment.simulate
+
+    def simulate(self, ctrl, **kw):
+        seen.append(read_manifest(tmp_path / "sc"))
+        return real(self, ctrl, **kw)
+
+    monkeypatch.setattr(scenario.Experiment, "simulate", simulate)
+    run_scorecard(T3, tmp_path / "sc", overrides=["sim.T=0.2"], cases=[Perturbation("nominal", "as is")])
+    assert seen and seen[0] is not None and seen[0]["status"] == "running" and seen[0]["controllers"] == {}
+
+
+# --------------------------------------------------------------------------- item 14: settings that cannot act
+
+
+def test_a_delay_longer_than_the_run_is_refused():
+    with pytest.raises(ConfigError, match=r"plant\.delay\.sensing_delay = 100000000: .*not shorter than the run"):
+        load_experiment(PAPER, ["sim.T=0.3", "plant.delay.sensing_delay=100000000"])
+    exp = load_experiment(PAPER, ["sim.T=0.3", "plant.delay.sensing_delay=299"])  # one period short of the run
+    assert exp.plant_parts is not None
+
+
+def test_the_cli_refuses_a_delay_longer_than_the_run_with_exit_2(tmp_path, capsys):
+    args = ["run", str(PAPER), "--out", str(tmp_path / "r"), "--set", "sim.T=0.3"]
+    assert main([*args, "--set", "plant.delay.sensing_delay=100000000"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plant.delay.sensing_delay" in err[0] and "never see a measurement" in err[0]
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_push_after_the_run_is_a_warning(capsys):
+    push = 'plant.push={"force": [20, 0, 0], "t_on": 3.0, "duration": 0.1}'
+    assert main(["check", str(PAPER), "--set", "sim.T=2.5", "--set", push]) == 0
+    out = capsys.readouterr().out
+    assert "plant.push.t_on = 3 s is not before the run's end (sim.T = 2.5 s): the push never acts" in out
