@@ -96,11 +96,11 @@ def test_reachability_report_lines(paper_cfg):
 def test_report_has_units_and_limit_columns(paper_cfg, tmp_path):
     res = run_experiment(paper_cfg, tmp_path / "run", html=False, figures=False)
     text = (res.run_dir / "report.md").read_text()
-    assert "RMS [m or rad]" in text and "settling time [s]" in text
+    assert "RMS [m]" in text and "settling time [s]" in text and "[m or rad]" not in text
     assert "max torque / effort limit [-]" in text and "joint-limit violations [steps]" in text
     assert "torque-saturated steps" in text and "regularized steps" in text
     row = next(line for line in text.splitlines() if line.startswith("| NRFTC | x |"))
-    assert row.count(" m |") >= 4  # every error value carries its unit
+    assert " m |" not in row  # the unit once, in the header (issue 23)
     assert "settling time: when |e_i| enters the band 0.001 m" in text
 
 
