@@ -321,14 +321,15 @@ class _BadArgs(Exception):
 def _stop_signals() -> Iterator[None]:
     """SIGTERM and SIGHUP raise :class:`~nrftc.exceptions.Terminated` (SIGINT already raises KeyboardInterrupt),
     so that every ``finally`` runs: the manifest is marked interrupted, child servers are stopped."""
-    from .exceptions import Terminated
+    from .exceptions import clear_stop, request_stop
 
     def handler(signum, frame):
         signal.signal(signum, signal.SIG_DFL)  # a second one stops at once, without clean-up
-        raise Terminated(signum, signal.Signals(signum).name)
+        raise request_stop(signum, signal.Signals(signum).name)  # recorded too: see exceptions.check_stop
 
     wanted = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
     previous = {}
+    clear_stop()
     for sig in wanted:
         with contextlib.suppress(ValueError, OSError):  # not the main thread: leave the handlers alone
             previous[sig] = signal.signal(sig, handler)
@@ -337,6 +338,7 @@ def _stop_signals() -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+        clear_stop()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -449,3 +449,32 @@ class Terminated(BaseException):
         self.signum = int(signum)
         self.name = name
         super().__init__(f"stopped by {name}")
+
+
+#: the stop signal ``nrftc``'s handler caught, ``(signum, name)``, until the command ends (see :func:`check_stop`)
+_STOP: list[tuple[int, str]] = []
+
+
+def request_stop(signum: int, name: str) -> Terminated:
+    """Record that a stop signal came (for :func:`check_stop`) and return the :class:`Terminated` to raise."""
+    _STOP[:] = [(int(signum), name)]
+    return Terminated(signum, name)
+
+
+def clear_stop() -> None:
+    """Forget a recorded stop signal (when a command starts and ends)."""
+    _STOP.clear()
+
+
+def check_stop() -> None:
+    """Raise :class:`Terminated` again if a stop signal came and code is still running as if it had not.
+
+    A signal handler's exception is raised wherever the main thread is; inside a ``__del__``, a weakref
+    or garbage-collector callback Python prints it as "Exception ignored" and carries on, so the signal
+    would be lost. Loops that wait (for a browser, for the next frame) call this each turn.
+
+    Raises:
+        Terminated: a stop signal was recorded by :func:`request_stop`.
+    """
+    if _STOP:
+        raise Terminated(*_STOP[0])

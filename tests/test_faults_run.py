@@ -257,6 +257,96 @@ def test_view_stops_its_meshcat_server_on_sigterm_and_sigkill(finished_run, sig)
             proc.kill()
 
 
+class _Browser:
+    """A websocket client standing in for a browser on a MeshCat server (the server then counts one client)."""
+
+    def __init__(self, web_url: str):
+        import asyncio
+        import threading
+
+        from tornado.websocket import websocket_connect
+
+        self.url = web_url.replace("http://", "ws://").split("/static/")[0] + "/"
+        self.loop = asyncio.new_event_loop()
+        self.connected = threading.Event()
+
+        async def run() -> None:
+            self.ws = await websocket_connect(self.url)
+            self.connected.set()
+            while await self.ws.read_message() is not None:  # drain what the server sends
+                pass
+
+        self.thread = threading.Thread(target=lambda: self.loop.run_until_complete(run()), daemon=True)
+        self.thread.start()
+        assert self.connected.wait(30), f"no websocket connection to {self.url}"
+
+
+def test_view_loop_stopped_by_ctrl_c_exits_130_with_a_message(finished_run):
+    """Issue 23, item 3: Ctrl-C on a playing ``--loop`` exits 130, says so, stops the server; the waiting
+    line is followed by the playing one once a browser connects."""
+    proc = start("view", str(finished_run), "--loop")
+    try:
+        assert proc.stdout is not None
+        url = wait_for(lambda: (line := proc.stdout.readline()).startswith("MeshCat viewer:") and line, timeout=60)
+        web_url = url.split(": ", 1)[1].strip()
+        server = _children(proc.pid)[0]
+        assert proc.stdout.readline().startswith(f"waiting for a browser at {web_url}")
+        _Browser(web_url)
+        playing = proc.stdout.readline()
+        assert playing.startswith(f"browser connected: playing at {web_url}") and "Ctrl-C stops" in playing
+        time.sleep(1.0)  # a few loops of the 0.3 s run
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 130 and err.strip().splitlines() == ["nrftc: interrupted (SIGINT)"], err
+        wait_for(lambda: not _alive(server), timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def _damaged(finished_run: Path, tmp_path: Path) -> Path:
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(finished_run, run)
+    return run
+
+
+def test_view_of_a_truncated_log_is_one_line_naming_the_file(finished_run, tmp_path):
+    run = _damaged(finished_run, tmp_path)
+    data = (run / "NRFTC.npz").read_bytes()
+    (run / "NRFTC.npz").write_bytes(data[: len(data) // 2])
+    r = cli("view", str(run), "--html", str(tmp_path / "p.html"))
+    assert r.returncode == 2
+    assert_one_line_error(r.stderr, str(run / "NRFTC.npz"), "cannot read log", "not a complete .npz file")
+    assert not (tmp_path / "p.html").exists()
+
+
+def test_view_of_a_log_with_a_bad_array_names_the_file_and_the_array(finished_run, tmp_path):
+    run = _damaged(finished_run, tmp_path)
+    with np.load(run / "LSMC.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["q"] = np.full_like(arrays["q"], np.nan)
+    np.savez(run / "LSMC.npz", **arrays)
+    r = cli("view", str(run), "--html", str(tmp_path / "p.html"))
+    assert r.returncode == 2
+    assert_one_line_error(r.stderr, str(run / "LSMC.npz"), "array 'q' is not finite", "NaN")
+    assert not (tmp_path / "p.html").exists()
+    # a corrupted member (its CRC fails): the array is named
+    import zipfile
+
+    with zipfile.ZipFile(run / "NTSMC.npz") as zf:  # flip a byte of one member's data: its CRC fails
+        info = zf.getinfo("p_ee.npy")
+    blob = bytearray((run / "NTSMC.npz").read_bytes())
+    start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+    blob[start + info.compress_size - 1] ^= 0xFF
+    (run / "NTSMC.npz").write_bytes(bytes(blob))
+    (run / "LSMC.npz").write_bytes((finished_run / "LSMC.npz").read_bytes())
+    r = cli("view", str(run), "--html", str(tmp_path / "p.html"))
+    assert r.returncode == 2
+    assert_one_line_error(r.stderr, str(run / "NTSMC.npz"), "cannot read array 'p_ee'")
+
+
 # --------------------------------------------------------------------------- where output cannot be written
 
 

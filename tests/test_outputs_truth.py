@@ -195,3 +195,29 @@ def test_a_push_after_the_run_is_a_warning(capsys):
     assert main(["check", str(PAPER), "--set", "sim.T=2.5", "--set", push]) == 0
     out = capsys.readouterr().out
     assert "plant.push.t_on = 3 s is not before the run's end (sim.T = 2.5 s): the push never acts" in out
+
+
+# --------------------------------------------------------------------------- item 3: the waiting line
+
+
+@pytest.mark.parametrize("tty", [True, False])
+def test_the_waiting_line_gives_way_to_the_playing_one(monkeypatch, tty):
+    import io
+    from types import SimpleNamespace
+
+    from nrftc.playback import live
+
+    answers = iter([0, 0, 0, 2])
+    window = SimpleNamespace(web_url="http://127.0.0.1:7000/static/", clients=lambda: next(answers))
+    out = io.StringIO()
+    out.isatty = lambda: tty  # type: ignore[method-assign]
+    monkeypatch.setattr("sys.stdout", out)
+    monkeypatch.setattr(live.time, "sleep", lambda s: None)
+    live._wait_for_browser(SimpleNamespace(window=window), 10.0, loop=True)
+    text = out.getvalue()
+    waiting = "waiting for a browser at http://127.0.0.1:7000/static/ ..."
+    playing = "browser connected: playing at http://127.0.0.1:7000/static/; Ctrl-C stops\n"
+    if tty:  # the terminal's line is replaced: carriage return, erase line
+        assert text == waiting + live.CLEAR_LINE + playing
+    else:  # a pipe or a log: one line after the other
+        assert text == waiting + "\n" + playing

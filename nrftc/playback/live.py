@@ -19,7 +19,7 @@ import time
 from collections.abc import Sequence
 from typing import IO, TYPE_CHECKING, Any
 
-from ..exceptions import PlaybackError
+from ..exceptions import PlaybackError, check_stop
 from ._assets import asset_text
 from ._deps import meshcat_module
 from .layout import Layout, prepare
@@ -184,6 +184,17 @@ def _start_server(port: int | None, timeout: float) -> tuple[subprocess.Popen, s
         args, stdin=subprocess.DEVNULL, stdout=out, stderr=err, start_new_session=True, close_fds=True
     )
     atexit.register(_kill, proc)
+    try:
+        return _await_urls(proc, out, err, port, timeout)
+    except BaseException:  # a signal while it starts: stop it now, not at interpreter exit
+        _kill(proc)
+        raise
+
+
+def _await_urls(
+    proc: subprocess.Popen, out: IO[bytes], err: IO[bytes], port: int | None, timeout: float
+) -> tuple[subprocess.Popen, str, str, list[IO[bytes]]]:
+    """Wait for the starting server to print its ZeroMQ and web URLs (see :func:`_start_server`)."""
     deadline = time.monotonic() + timeout
     while True:
         out.seek(0)
@@ -253,7 +264,7 @@ def open_viewer(
         proc, zurl, wurl, files = _start_server(port, timeout)
         try:
             window = Window(zurl, web_url=wurl, server_proc=proc, timeout=timeout)
-        except PlaybackError:
+        except BaseException:  # PlaybackError, and a signal's Terminated / KeyboardInterrupt: no orphan server
             _kill(proc)
             raise
         window._files = files
@@ -286,20 +297,36 @@ def _live_viewer(viewer: Any) -> Visualizer:
     raise PlaybackError(f"viewer must be a meshcat.Visualizer or a zmq url, got {type(viewer).__name__}")
 
 
-def _wait_for_browser(vis: Visualizer, limit: float) -> None:
+def _wait_for_browser(vis: Visualizer, limit: float, loop: bool = False) -> None:
+    """Wait up to ``limit`` [s] for a browser to connect; say so while waiting, and when it connects.
+
+    On a terminal the "waiting" line is replaced (carriage return, erase line) by the "playing" one, so it
+    does not stay on screen while the browser plays; elsewhere (a pipe, a log) the "playing" line follows it.
+    """
     window = vis.window
     if window.clients() is None:
         print("(server cannot report browsers; not waiting)", flush=True)
         return
     deadline = time.monotonic() + limit
     announced = False
+    tty = bool(getattr(sys.stdout, "isatty", lambda: False)())
     while window.clients() == 0:
+        check_stop()
         if not announced:
-            print(f"waiting for a browser at {window.web_url} ...", flush=True)
+            print(f"waiting for a browser at {window.web_url} ...", end="" if tty else "\n", flush=True)
             announced = True
         if time.monotonic() > deadline:
+            if tty:
+                print(flush=True)
             raise PlaybackError(f"no browser opened {window.web_url} within {limit:g} s")
         time.sleep(0.2)
+    if announced:
+        stop = "; Ctrl-C stops" if loop else ""
+        print(f"{CLEAR_LINE if tty else ''}browser connected: playing at {window.web_url}{stop}", flush=True)
+
+
+#: carriage return and "erase line" (ANSI): a terminal's waiting line is replaced, not left on screen
+CLEAR_LINE = "\r\x1b[K"
 
 
 def play(
@@ -327,7 +354,8 @@ def play(
         robot: see :func:`nrftc.playback.export_html`.
         log_or_logs: see :func:`nrftc.playback.export_html`.
         speed: playback rate (2 = twice real time), > 0.
-        loop: repeat until interrupted (KeyboardInterrupt stops playback and returns).
+        loop: repeat until interrupted (Ctrl-C: KeyboardInterrupt stops playback, stops a server this call
+            started, and propagates, so that ``nrftc view --loop`` exits 130).
         viewer: a viewer from :func:`open_viewer`, any ``meshcat.Visualizer`` (its server is then
             reached with timeouts), a zmq url, or None to start a server.
         controller: name (or names) to keep from a mapping of logs.
@@ -343,6 +371,7 @@ def play(
 
     Raises:
         PlaybackError: bad log or arguments, or the server does not answer within its timeout.
+        KeyboardInterrupt: Ctrl-C (after stopping a server this call started).
     """
     if not (isinstance(speed, (int, float)) and math.isfinite(speed) and speed > 0):
         raise PlaybackError(f"speed = {speed!r}: expected a number > 0")
@@ -351,13 +380,14 @@ def play(
         robot, log_or_logs, fps=fps, controller=controller, side_by_side=side_by_side, offset=offset,
         force_scale=force_scale,
     )  # fmt: skip
-    vis = _live_viewer(viewer)
     if wait_for_browser is None:
         wait_for_browser = 300.0 if viewer is None else 0.0
-    try:
+    vis = None
+    try:  # from the server's start: a signal at any point stops the server this call started
+        vis = _live_viewer(viewer)
         build_scene(vis, robot, lay)
         if wait_for_browser > 0:
-            _wait_for_browser(vis, wait_for_browser)
+            _wait_for_browser(vis, wait_for_browser, loop)
         groups = [list(range(len(lay.motions)))] if side_by_side else [[i] for i in range(len(lay.motions))]
         while True:
             for group in groups:
@@ -367,10 +397,8 @@ def play(
                 _play_group(vis, lay, group, speed, fps)
             if not loop:
                 break
-    except KeyboardInterrupt:
-        pass
-    except BaseException:
-        if viewer is None:  # do not leave a server nobody can reach
+    except BaseException:  # Ctrl-C, SIGTERM's Terminated, a server error
+        if viewer is None and vis is not None:  # do not leave a server nobody can reach
             close_viewer(vis)
         raise
     return vis
@@ -381,6 +409,7 @@ def _play_group(vis: Visualizer, lay: Layout, group: list[int], speed: float, fp
     start = time.perf_counter()
     k = 0
     while k < nframes:
+        check_stop()
         for i in group:
             send_frame(vis, lay, i, min(k, lay.motions[i].times.size - 1))
         if k == nframes - 1:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import re
+import zipfile
+import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -88,6 +90,13 @@ def as_log(name: str, raw: Any, nq: int) -> Log:
         value = arrays[key]
         if value is not None and value.shape != shape:
             raise PlaybackError(f"log {name!r}: {key} must have shape {shape}, got {value.shape}")
+        if value is not None and not np.all(np.isfinite(value)):
+            bad = int(np.count_nonzero(~np.isfinite(value)))
+            first = float(t[int(np.argmax(~np.all(np.isfinite(value.reshape(n, -1)), axis=1)))])
+            raise PlaybackError(
+                f"log {name!r}: array {key} is not finite ({bad} of {value.size} values NaN or infinite, from "
+                f"t = {first:g} s): nothing to show"
+            )
     return Log(name, t, q, p_ee, arrays["p_des"], arrays["f_world"])
 
 
@@ -177,12 +186,51 @@ def load_run_logs(run_dir: str | os.PathLike, *, incomplete: bool = False) -> di
         raise PlaybackError(f"{run_dir}: no <controller>.npz log in it (found: {present})")
     logs = {}
     for path in files:
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                logs[path.stem] = {k: np.array(npz[k]) for k in npz.files}
-        except (OSError, ValueError) as err:
-            raise PlaybackError(f"{path}: cannot read log: {err}") from err
+        logs[path.stem] = read_log_file(path)
     return logs
+
+
+def read_log_file(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """Read one ``<controller>.npz`` log into memory, checking what playback draws (``t``, ``q``, ``p_ee``).
+
+    Args:
+        path: the ``.npz`` file.
+
+    Returns:
+        ``{field: array}``.
+
+    Raises:
+        PlaybackError: (one line naming the file, and the array where one is at fault) the file is not a
+            readable ``.npz`` (truncated, not a zip archive), an array in it cannot be read, or ``t``, ``q`` or
+            ``p_ee`` holds a NaN or an infinity.
+    """
+    path = Path(path)
+    try:
+        npz = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise PlaybackError(f"{path}: cannot read log: not a complete .npz file ({_why(err)})") from err
+    out: dict[str, np.ndarray] = {}
+    with npz:
+        for key in npz.files:
+            try:
+                out[key] = np.array(npz[key])
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+                raise PlaybackError(f"{path}: cannot read array {key!r} of the log ({_why(err)})") from err
+    for key in ("t", "q", "p_ee"):
+        value = out.get(key)
+        if value is None or value.dtype.kind not in "fiub":
+            continue
+        finite = np.isfinite(value)
+        if not finite.all():
+            raise PlaybackError(
+                f"{path}: array {key!r} is not finite ({int(np.count_nonzero(~finite))} of {value.size} values NaN "
+                "or infinite): the log is damaged, nothing to show"
+            )
+    return out
+
+
+def _why(err: BaseException) -> str:
+    return f"{type(err).__name__}: {err}" if str(err) else type(err).__name__
 
 
 def slug(name: str, taken: set[str]) -> str:
