@@ -34,6 +34,19 @@ _LOCK_HELP = (
 )
 
 
+_SET_HELP = "override a config value (repeatable), e.g. --set sim.T=2 --set controllers[0].params.k1=5"
+
+
+def _task_arg(value: str | None) -> str | list[str] | None:
+    """``--task``: a named task (``xy``, ``position``, ``pose``) as given, else a comma-separated list of axes
+    (``y`` is the one-axis list ``["y"]``, ``"x,y,rz"`` three)."""
+    from .task_dynamics import _NAMED_TASKS
+
+    if value is None or value.strip() in _NAMED_TASKS:
+        return None if value is None else value.strip()
+    return [a.strip() for a in value.split(",") if a.strip()]
+
+
 def _locks(value: str | None) -> list[str] | None:
     """``--lock`` as a list of joint names ([] for 'none'), or None when not given."""
     if value is None:
@@ -53,14 +66,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("config", nargs="?", help="experiment YAML (e.g. configs/paper_table2.yaml)")
     r.add_argument("--urdf", help="run the default experiment on this URDF file or shipped robot name")
     r.add_argument("--ee-frame", help="end-effector frame (with --urdf)")
-    r.add_argument("--task", help='task (with --urdf): xy, position, pose, or axes like "x,y,rz"')
+    r.add_argument("--task", help='task (with --urdf): xy, position, pose, or axes like "x,y,rz" or "y"')
     r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
     r.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a config value, e.g. --set sim.T=2 --set controllers[0].params.k1=5",
+        help=_SET_HELP,
     )
     r.add_argument("--no-html", action="store_true", help="do not write playback.html")
     r.add_argument("--no-figures", action="store_true", help="do not write figures/")
@@ -71,8 +84,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--scorecard", action="store_true", help="run the robustness scorecard (nrftc/scorecard.py)")
 
     c = sub.add_parser("check", help="validate a config and check the trajectory's reachability (no simulation)")
-    c.add_argument("config")
-    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    c.add_argument("config", help="experiment YAML (e.g. configs/paper_table2.yaml)")
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=_SET_HELP)
     c.add_argument("--lock", metavar="NAME[,NAME...]", help=_LOCK_HELP)
 
     sub.add_parser("list", help="list the registries and the shipped robots")
@@ -102,17 +115,19 @@ def _cmd_run(args) -> int:
     if args.urdf:
         from .defaults import default_config
 
-        task = args.task
-        if task and "," in task:
-            task = [a.strip() for a in task.split(",")]
-        config, notes = default_config(args.urdf, args.ee_frame, task, locked_joints=locks)
+        config, notes = default_config(args.urdf, args.ee_frame, _task_arg(args.task), locked_joints=locks)
         echo(f"default experiment for {args.urdf}:")
         for n in notes:
             echo(f"  {n}")
+        default_sim = dict(config["sim"])
         config = apply_overrides(config, args.set)
         source: Any = config
         overrides: list[str] = []
         exp = build_experiment(config)
+        changed = [k for k in ("T", "dt", "control_dt", "integrator") if exp.resolved["sim"][k] != default_sim[k]]
+        if changed:  # the notes describe the default run: say what --set changed
+            echo(f"  --set: {_sim_values(exp.resolved['sim'], changed)} (the notes above describe the default: "
+                 f"{_sim_values(default_sim, changed)})")  # fmt: skip
     else:
         if args.ee_frame or args.task:
             raise _BadArgs("--ee-frame and --task go with --urdf; in a config use robot.ee_frame / robot.task")
@@ -147,6 +162,11 @@ def _cmd_run(args) -> int:
     for f in result.failures:
         print(f"nrftc: run failed: {f}", file=sys.stderr)
     return exit_code(result.status)
+
+
+def _sim_values(sim: dict, keys: list[str]) -> str:
+    """``sim.T = 4 s, sim.integrator = rk4``: the given keys of a ``sim`` section with their units."""
+    return ", ".join(f"sim.{k} = {sim[k]}" if k == "integrator" else f"sim.{k} = {sim[k]:g} s" for k in keys)
 
 
 def _lock_override(locks: list[str] | None) -> list[str]:

@@ -221,3 +221,56 @@ def test_the_waiting_line_gives_way_to_the_playing_one(monkeypatch, tty):
         assert text == waiting + live.CLEAR_LINE + playing
     else:  # a pipe or a log: one line after the other
         assert text == waiting + "\n" + playing
+
+
+# --------------------------------------------------------------------------- item 9: small but real
+
+
+def test_check_help_explains_config_and_set(capsys):
+    with pytest.raises(SystemExit):
+        main(["check", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "config experiment YAML (e.g. configs/paper_table2.yaml)" in text
+    assert "--set KEY=VALUE override a config value (repeatable)" in text
+
+
+def test_a_missing_index_gives_the_valid_range(capsys):
+    assert main(["check", str(PAPER), "--set", "controllers[5].params.k1=3"]) == 2
+    err = capsys.readouterr().err
+    assert "index [5] does not exist: controllers has 3 entries, valid indexes 0 to 2" in err
+
+
+def test_check_gives_the_initial_error_with_its_unit(capsys):
+    assert main(["check", str(PAPER)]) == 0
+    assert re.search(r"initial task error \|e\(0\)\| = [0-9.e-]+ m\b", capsys.readouterr().out)
+
+
+def test_a_single_task_axis_is_a_one_axis_list():
+    from nrftc.cli import _task_arg
+
+    assert _task_arg("y") == ["y"] and _task_arg("x, y,rz") == ["x", "y", "rz"]
+    assert _task_arg("xy") == "xy" and _task_arg("pose") == "pose" and _task_arg(None) is None
+
+
+def test_cli_runs_a_default_experiment_on_one_task_axis(tmp_path, capsys):
+    urdf = ROOT / "urdf" / "two_link_planar.urdf"
+    args = ["run", "--urdf", str(urdf), "--ee-frame", "ee", "--task", "y", "--set", "sim.T=0.3"]
+    assert main([*args, "--out", str(tmp_path / "r"), "--no-html", "--no-figures"]) == 0
+    out = capsys.readouterr().out
+    assert "RMS y=" in out and "--set: sim.T = 0.3 s (the notes above describe the default: sim.T = 10 s)" in out
+    assert json.loads((tmp_path / "r" / "metrics.json").read_text())["NRFTC"]["axes"] == ["y"]
+
+
+def test_the_refusal_of_an_incomplete_run_names_incomplete(tmp_path, capsys):
+    from nrftc.exceptions import IncompleteRunError
+    from nrftc.playback import load_run_logs
+
+    res = run_experiment(PAPER, tmp_path / "r", overrides=["sim.T=0.2"], html=False, figures=False)
+    man = json.loads((res.run_dir / "run.json").read_text())
+    man["status"] = "interrupted"
+    (res.run_dir / "run.json").write_text(json.dumps(man))
+    with pytest.raises(IncompleteRunError) as info:
+        load_run_logs(res.run_dir)
+    assert "incomplete=True" in str(info.value) and "--incomplete" not in str(info.value)
+    assert main(["view", str(res.run_dir), "--html", str(tmp_path / "p.html")]) == 2
+    assert "`--incomplete` shows the finished controllers" in capsys.readouterr().err

@@ -54,6 +54,16 @@ def _split_path(key: str) -> list[str | int]:
     return parts
 
 
+def _no_index(parents: Sequence[str | int], index: int, node: Any) -> str:
+    """Why ``[index]`` does not exist under the key path ``parents``, with the valid range."""
+    where = "".join(f"[{p}]" if isinstance(p, int) else (f".{p}" if k else p) for k, p in enumerate(parents))
+    if not isinstance(node, list):
+        return f"index [{index}] does not exist: {where or 'it'} is not a list"
+    if not node:
+        return f"index [{index}] does not exist: {where} is an empty list"
+    return f"index [{index}] does not exist: {where} has {len(node)} entries, valid indexes 0 to {len(node) - 1}"
+
+
 def apply_overrides(config: dict, overrides: Sequence[str]) -> dict:
     """Apply ``key.path=value`` overrides (value parsed as YAML) to a copy of ``config``.
 
@@ -78,7 +88,7 @@ def apply_overrides(config: dict, overrides: Sequence[str]) -> dict:
             nxt = parts[i + 1]
             if isinstance(part, int):
                 if not isinstance(node, list) or part >= len(node):
-                    raise ConfigError(key, raw, f"index [{part}] does not exist")
+                    raise ConfigError(key, raw, _no_index(parts[:i], part, node))
                 node = node[part]
             else:
                 if not isinstance(node, dict):
@@ -89,7 +99,7 @@ def apply_overrides(config: dict, overrides: Sequence[str]) -> dict:
         last = parts[-1]
         if isinstance(last, int):
             if not isinstance(node, list) or last >= len(node):
-                raise ConfigError(key, raw, f"index [{last}] does not exist")
+                raise ConfigError(key, raw, _no_index(parts[:-1], last, node))
             node[last] = value
         else:
             if not isinstance(node, dict):
