@@ -274,3 +274,34 @@ def test_the_refusal_of_an_incomplete_run_names_incomplete(tmp_path, capsys):
     assert "incomplete=True" in str(info.value) and "--incomplete" not in str(info.value)
     assert main(["view", str(res.run_dir), "--html", str(tmp_path / "p.html")]) == 2
     assert "`--incomplete` shows the finished controllers" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- item 10: self-contained
+
+
+def test_the_readme_names_nothing_outside_the_repository():
+    readme = (ROOT / "README.md").read_text()
+    assert "../" not in readme and "shared/perf-floor" not in readme
+    for target in re.findall(r"\]\(([^)#]+)\)", readme):  # every relative link resolves inside the repository
+        if not target.startswith("http"):
+            assert (ROOT / target).resolve().is_relative_to(ROOT) and (ROOT / target).exists(), target
+
+
+def test_the_control_benchmark_runs_without_the_perf_floor():
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        [sys.executable, "tools/bench_control.py", "--steps", "300", "--rounds", "1", "--arms", "two_link", "--floor",
+         "none"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].startswith("note: no perf floor folder") and "its columns are skipped" in lines[0]
+    assert lines[1].split() == ["arm", "nv", "task", "nrftc", "tight", "ratio", "same", "tau", "(rel)"]
+    r = subprocess.run(
+        [sys.executable, "tools/bench_control.py", "--floor", str(ROOT / "nowhere")], cwd=ROOT, capture_output=True,
+        text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 1 and "no perf floor there" in r.stderr

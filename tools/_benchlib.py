@@ -28,15 +28,47 @@ def shown_path(p: Path | None) -> str:
         return str(p)
 
 
+#: ``--floor`` help of the benchmarks that can also time the optional perf floor
+FLOOR_HELP = (
+    "an optional external comparator, the perf floor's folder (ctrl.py, models.py, bench_ctrl_sim.py); default: "
+    "$NRFTC_PERF_FLOOR or a shared/perf-floor folder beside the checkout if there is one; 'none': skip it"
+)
+
+
 def floor_dir(given: str | None = None) -> Path | None:
-    """The perf floor's folder (``ctrl.py``, ``models.py``): ``given``, ``$NRFTC_PERF_FLOOR``, or a
-    ``shared/perf-floor`` folder next to the checkout or one level up; None if there is none."""
-    cands = [given, os.environ.get("NRFTC_PERF_FLOOR")]
+    """The perf floor's folder (``ctrl.py``, ``models.py``), an optional comparator outside this repository.
+
+    ``given`` (``--floor DIR``; ``"none"`` skips the floor), else ``$NRFTC_PERF_FLOOR``, else a
+    ``shared/perf-floor`` folder next to the checkout or one level up; None if there is none (the
+    benchmarks then skip its columns and say so in one line, :func:`floor_note`).
+
+    Raises:
+        SystemExit: ``given`` is a folder without the floor's ``ctrl.py``.
+    """
+    if given is not None and given.lower() == "none":
+        return None
+    if given is not None:
+        if not (Path(given) / "ctrl.py").is_file():
+            raise SystemExit(
+                f"--floor {given}: no perf floor there (expected {Path(given) / 'ctrl.py'}); 'none' skips it"
+            )
+        return Path(given)
+    cands = [os.environ.get("NRFTC_PERF_FLOOR")]
     cands += [str(p / "shared" / "perf-floor") for p in (ROOT.parent, ROOT.parent.parent)]
     for c in cands:
         if c and (Path(c) / "ctrl.py").is_file():
             return Path(c)
     return None
+
+
+def floor_note(folder: Path | None) -> str | None:
+    """The one line a benchmark prints when it runs without the perf floor (None when it has it)."""
+    if folder is not None:
+        return None
+    return (
+        "note: no perf floor folder (an optional external comparator: --floor DIR or $NRFTC_PERF_FLOOR): "
+        "its columns are skipped"
+    )
 
 
 def load_floor(folder: Path) -> tuple[ModuleType, ModuleType, ModuleType]:

@@ -7,8 +7,9 @@
   solves, the task inertia applied as a solve (never formed), the sliding-mode math in plain
   floats; no singularity check, no per-step record. The script first checks that it gives
   the toolkit's torque (to 1e-9 relative) over a trajectory of states.
-* ``floor``: the perf floor's own ``tight`` step (``../shared/perf-floor/ctrl.py``, found as
-  :func:`_benchlib.floor_dir` says), on its own model of the same arm, when the folder exists.
+* ``floor``: optional, an external comparator: the perf floor's own ``tight`` step (its ``ctrl.py``,
+  ``--floor DIR`` or found as :func:`_benchlib.floor_dir` says), on its own model of the same arm,
+  when that folder exists; without it its columns are skipped (one line says so).
 
 All run interleaved, round by round, in one process; the ratios (median over rounds of the
 per-round ratio) are the figures that count on a shared machine.
@@ -219,11 +220,13 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--arms", nargs="+", default=["two_link", "ur5", "panda"])
-    ap.add_argument("--floor", help="the perf floor's folder (default: found next to the checkout)")
+    ap.add_argument("--floor", metavar="DIR", help=bl.FLOOR_HELP)
     ap.add_argument("--breakdown", action="store_true", help="also time the pieces of one step (CPU time)")
     args = ap.parse_args()
     fdir = bl.floor_dir(args.floor)
     floor = bl.load_floor(fdir) if fdir else None
+    if (note := bl.floor_note(fdir)) is not None:
+        print(note)
     n = args.steps
     out = []
     for name in args.arms:

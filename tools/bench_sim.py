@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
-"""Wall time of whole simulated runs, side by side with the perf floor's tight RK4 loop.
+"""Wall time of whole simulated runs, and side by side with the perf floor's tight RK4 loop when it is there.
 
 Runs each config's controllers for its full T (the paper case: 10 s, RK4 plant at 1 ms,
 control at 1 kHz) exactly as ``nrftc run`` does (plant with the human force and the
-disturbance, controller, reference, the full log), without writing files; beside each run,
-in the same process and interleaved round by round, the perf floor's 10 s RK4 loop with its
-``tight`` step on the same kind of arm (``../shared/perf-floor``: no force, no disturbance, no
-log). It prints per controller the wall time [s], the real-time factor, the time per control
-step [us], the floor's wall time and the ratio (median of the per-round ratios).
+disturbance, controller, reference, the full log), without writing files, and prints per controller
+the wall time [s], the real-time factor and the time per control step [us]. With the optional perf
+floor (an external folder: ``--floor DIR``, ``$NRFTC_PERF_FLOOR``, or found beside the checkout; see
+:func:`_benchlib.floor_dir`) it also runs, in the same process and interleaved round by round, the
+floor's 10 s RK4 loop with its ``tight`` step on the same kind of arm (no force, no disturbance, no
+log) and prints its wall time and the ratio (median of the per-round ratios); without it those
+columns are skipped (one line says so).
 
 With ``--split`` it also times the control step inside the run (a wrapper around
 ``Controller.compute``) and prints the rest of the run per step (plant, reference, force,
@@ -45,13 +47,15 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("configs", nargs="*")
     ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds per controller")
-    ap.add_argument("--floor", help="the perf floor's folder (default: found next to the checkout)")
+    ap.add_argument("--floor", metavar="DIR", help=bl.FLOOR_HELP)
     ap.add_argument("--controller", action="append", help="only the controllers of this name (repeatable)")
     ap.add_argument("--split", action="store_true", help="also the run minus its control step vs the floor's RK4 part")
     args = ap.parse_args()
     configs = args.configs or [c for c in DEFAULTS if (ROOT / c).is_file()]
     fdir = bl.floor_dir(args.floor)
     floor = bl.load_floor(fdir) if fdir else None
+    if (note := bl.floor_note(fdir)) is not None:
+        print(note)
     print(
         f"{'config':<18} {'controller':<8} {'T [s]':>5} {'wall [s]':>8} {'x real':>7} {'us/step':>7}"
         + (f" {'floor [s]':>9} {'ratio':>6}" if floor else "")
