@@ -305,3 +305,14 @@ def test_the_control_benchmark_runs_without_the_perf_floor():
         text=True, timeout=300,
     )  # fmt: skip
     assert r.returncode == 1 and "no perf floor there" in r.stderr
+
+
+def test_a_task_mixing_m_and_rad_has_a_unit_column(tmp_path):
+    res = run_experiment(
+        ROOT / "configs" / "ur5_circle_pose.yaml", tmp_path / "r", overrides=["sim.T=0.05"], html=False, figures=False
+    )
+    report = (res.run_dir / "report.md").read_text()
+    assert "| controller | axis | unit | RMS [unit] |" in report
+    assert re.search(r"\| NRFTC \| rz \| rad \| [0-9.e-]+ \|", report)
+    assert re.search(r"\| NRFTC \| x \| m \| [0-9.e-]+ \|", report)
+    assert "TV(Fx) per s [N/s or N m/s]" in report
