@@ -316,3 +316,19 @@ def test_a_task_mixing_m_and_rad_has_a_unit_column(tmp_path):
     assert re.search(r"\| NRFTC \| rz \| rad \| [0-9.e-]+ \|", report)
     assert re.search(r"\| NRFTC \| x \| m \| [0-9.e-]+ \|", report)
     assert "TV(Fx) per s [N/s or N m/s]" in report
+
+
+# --------------------------------------------------------------------------- item 5: the FTSMC manifest
+
+
+def test_the_ftsmc_config_exits_1_and_its_manifest_says_partial(tmp_path, capsys):
+    out = tmp_path / "r"
+    code = main(["run", str(ROOT / "configs" / "paper_ftsmc.yaml"), "--out", str(out), "--set", "sim.T=0.3"])
+    assert code == 1
+    man = read_manifest(out)
+    assert man["status"] == "partial" and man["controllers"] == {"FTSMC": "singular", "NRFTC": "ok"}
+    assert "FTSMC: stopped at t = 0.0000 s" in man["message"]
+    assert all((out / f).exists() for f in man["files"])  # every file it lists was written
+    assert "nrftc: run failed: FTSMC" in capsys.readouterr().err
+    assert main(["view", str(out), "--html", str(tmp_path / "p.html")]) == 0  # readers accept a partial run
+    assert "FTSMC: its run stopped before its second sample: nothing to show" in capsys.readouterr().out

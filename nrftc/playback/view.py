@@ -7,6 +7,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from .export import export_html
 from .live import close_viewer, play
 from .logs import load_run_logs, select
@@ -53,6 +55,12 @@ def view_run_dir(
     """
     run_dir = Path(run_dir)
     logs = load_run_logs(run_dir, incomplete=incomplete)
+    if controller is None:  # a controller that stopped before its second sample has nothing to show
+        empty = [name for name, lg in logs.items() if np.size(lg.get("t", ())) < 2]
+        if empty and len(empty) < len(logs):
+            for name in empty:
+                print(f"{name}: its run stopped before its second sample: nothing to show", flush=True)
+                del logs[name]
     select(logs, controller)  # fail on a bad name before building the robot
     robot = robot_loader(run_dir)
     rate = 30.0 if fps is None else fps
