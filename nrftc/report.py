@@ -87,7 +87,7 @@ def format_report(exp: Any, metrics: Mapping[str, dict], failures: Sequence[str]
         "",
         "## Chattering, effort, limits",
         "",
-        f"| controller | status | TV(Fx) per s [{_tv_unit(axes)}] | HF power fraction [-] | RMS torque [N m] | "
+        f"| controller | status | TV(Fx) per s [{tv_unit(axes)}] | HF power fraction [-] | RMS torque [N m] | "
         "max torque / effort limit [-] | torque-saturated steps [steps] | regularized steps [steps] | "
         "min sigma(J) [-] | joint-limit violations [steps] |",
         "|---|---|---|---|---|---|---|---|---|---|",
@@ -123,7 +123,7 @@ def format_report(exp: Any, metrics: Mapping[str, dict], failures: Sequence[str]
     return "\n".join(lines) + "\n"
 
 
-def _tv_unit(axes: Sequence[str]) -> str:
+def tv_unit(axes: Sequence[str]) -> str:
     """The unit of Fx's total variation per second: N/s (translational axes), N m/s (rotational), or both."""
     one = axes_unit(axes)
     return {"m": "N/s", "rad": "N m/s"}.get(one or "", "N/s or N m/s")

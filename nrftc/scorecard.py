@@ -42,7 +42,7 @@ from ._io import atomic_write_text
 from .config import apply_overrides, build_experiment, load_yaml
 from .exceptions import Terminated
 from .metrics import after_label, compute_metrics
-from .report import axes_unit
+from .report import axes_unit, tv_unit
 
 #: success tolerance on the RMS of each task axis's error after the transient [m or rad]
 TOLERANCE = 1e-3
@@ -103,6 +103,7 @@ class Scorecard:
         score: controller -> successes / cases.
         files: the files written.
         unit: the unit of every task axis's error (``m`` or ``rad``), ``m or rad`` for a task mixing both.
+        tv_unit: the unit of Fx's total variation per second (``N/s``, ``N m/s``, or both).
     """
 
     name: str
@@ -114,6 +115,7 @@ class Scorecard:
     score: dict[str, float]
     files: list[Path] = field(default_factory=list)
     unit: str = "m or rad"
+    tv_unit: str = "N/s or N m/s"
 
     def table(self) -> str:
         """The scorecard as Markdown: one row per case and controller, then the scores; every column with its unit."""
@@ -123,7 +125,7 @@ class Scorecard:
             f"the whole run when it ends before) is <= {self.tolerance:g} {u}.",
             "",
             f"| case | controller | success | RMS e after, worst axis [{u}] | max abs e after [{u}] | "
-            "TV(Fx) per s, mean over axes [N/s] | AP(s), mean over axes [(unit of s)^2/s^2] | "
+            f"TV(Fx) per s, mean over axes [{self.tv_unit}] | AP(s), mean over axes [(unit of s)^2/s^2] | "
             "s amplitude, max over axes [unit of s] |",
             "|---|---|---|---|---|---|---|---|",
         ]
@@ -255,7 +257,10 @@ def run_scorecard(
                 manifest.controller_done(f"{ctrl.name} [{case.name}]", str(mt["status"]))
                 say(f"[{case.name}] {ctrl.name}: {_verdict(row, mt, tolerance, unit)}")
         score = {c: sum(r["success"] for r in rows if r["controller"] == c) / len(cases) for c in names}
-        card = Scorecard(first.name, tolerance, first.output["transient"], cases, names, rows, score, unit=unit)
+        card = Scorecard(
+            first.name, tolerance, first.output["transient"], cases, names, rows, score, unit=unit,
+            tv_unit=tv_unit(first.robot.task.axes),
+        )  # fmt: skip
         md, js = run / "scorecard.md", run / "scorecard.json"
         manifest.will_write(md)
         manifest.will_write(js)
