@@ -332,3 +332,47 @@ def test_the_ftsmc_config_exits_1_and_its_manifest_says_partial(tmp_path, capsys
     assert "nrftc: run failed: FTSMC" in capsys.readouterr().err
     assert main(["view", str(out), "--html", str(tmp_path / "p.html")]) == 0  # readers accept a partial run
     assert "FTSMC: its run stopped before its second sample: nothing to show" in capsys.readouterr().out
+
+
+# --------------------------------------------------------------------------- item 11: a signal Python drops
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_stop_signal_dropped_inside_a_del_is_raised_again_by_the_view(monkeypatch):
+    """SIGTERM's handler raises where the main thread is; inside a ``__del__`` Python prints "Exception ignored"
+    and carries on. The view's waiting loop raises the recorded signal again (without that it waited on)."""
+    import os
+    import signal
+    from types import SimpleNamespace
+
+    from nrftc import exceptions
+    from nrftc.cli import _stop_signals
+    from nrftc.exceptions import PlaybackError, Terminated
+    from nrftc.playback import live
+
+    dropped = []
+
+    class Dies:
+        def __del__(self):
+            if dropped:  # one signal per half: a second would meet SIG_DFL (the handler's "stop at once")
+                return
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                for _ in range(10_000):  # the handler runs here, inside __del__
+                    pass
+            except Terminated:
+                dropped.append(True)
+                raise  # what Python then does with it: "Exception ignored in ... __del__"
+
+    window = SimpleNamespace(web_url="http://127.0.0.1:7000/static/", clients=lambda: 0)
+    monkeypatch.setattr(live.time, "sleep", lambda s: Dies())  # an object dies while the loop waits
+    with pytest.raises(Terminated) as info, _stop_signals():
+        live._wait_for_browser(SimpleNamespace(window=window), 5.0)
+    assert dropped and info.value.name == "SIGTERM"
+    # without the recorded signal the loop would have gone on waiting for a browser
+    monkeypatch.setattr(live, "check_stop", lambda: None)
+    dropped.clear()
+    with pytest.raises(PlaybackError, match="no browser opened"), _stop_signals():
+        live._wait_for_browser(SimpleNamespace(window=window), 0.3)
+    assert dropped
+    assert not exceptions._STOP  # the command's end forgets it
