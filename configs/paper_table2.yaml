@@ -60,7 +60,7 @@ controllers:
              f_bar: [5.6, 5.6]}
 
 output:
-  paper_figures: [2, 3, 4, 5, 6]              # paper: Section V-A's figures; only these titles say 'cf. paper Fig. N'
+  paper_figures: [2, 3, 4, 5, 6]       # paper: Section V-A's figures; only these titles say 'cf. paper Fig. N'
   transient: 2.0                       # ours: max_abs_after and the plots' zoom start after 2 s
   settling_tol: 0.001                  # ours: settling band 1 mm
   chattering_cutoff: 50.0              # ours: Fx power above 50 Hz counts as chattering

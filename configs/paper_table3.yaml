@@ -65,7 +65,7 @@ controllers:                           # paper: "the values of other parameters 
              f_bar: [5.6, 5.6]}
 
 output:
-  paper_figures: [7, 8]              # paper: Section V-B's figures (the robust-term comparison); only these titles say 'cf. paper Fig. N'
+  paper_figures: [7, 8]                # paper: Section V-B's figures (the robust-term comparison); only these titles say 'cf. paper Fig. N'
   transient: 2.0                       # ours: max_abs_after and the plots' zoom start after 2 s
   settling_tol: 0.001                  # ours: settling band 1 mm
   chattering_cutoff: 50.0              # ours: Fx power above 50 Hz counts as chattering
