@@ -1,10 +1,12 @@
 """The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``, ``sweep``, ``tune``.
 
-Exit codes: 0 success, 2 bad input (config, URDF, arguments, an output location
-found unwritable before the run), 1 a run failed (a controller stopped early, an
-output write failed during the run) or an unexpected internal error, 130 SIGINT,
-143 SIGTERM, 129 SIGHUP (the run directory's manifest then says ``interrupted``).
-Errors are one line on stderr, never a traceback (``--debug`` shows it).
+Exit codes (one table for every command, :mod:`nrftc.exceptions` ``EXIT_*`` and
+:data:`nrftc.manifest.EXIT_CODES`): 0 success, 2 bad input (config, URDF, arguments,
+a damaged run folder, an output location found unwritable before the run), 1 a run
+failed (a controller stopped early: manifest ``partial``; an output write failed
+during the run: ``failed``) or an unexpected internal error, 130 SIGINT, 143 SIGTERM,
+129 SIGHUP (the run directory's manifest then says ``interrupted``). Errors are one
+line on stderr, never a traceback (``--debug`` shows it).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-EXIT_OK, EXIT_RUN_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+from .exceptions import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, EXIT_SIGINT, signal_exit_code
 
 
 class _Parser(argparse.ArgumentParser):
@@ -30,6 +32,19 @@ _LOCK_HELP = (
     "joints to lock at their neutral position (robot.locked_joints); 'none' locks nothing. Default: a shipped "
     "robot's fingers; for a URDF file its mimic joints and joints named finger/gripper/jaw"
 )
+
+
+_SET_HELP = "override a config value (repeatable), e.g. --set sim.T=2 --set controllers[0].params.k1=5"
+
+
+def _task_arg(value: str | None) -> str | list[str] | None:
+    """``--task``: a named task (``xy``, ``position``, ``pose``) as given, else a comma-separated list of axes
+    (``y`` is the one-axis list ``["y"]``, ``"x,y,rz"`` three)."""
+    from .task_dynamics import _NAMED_TASKS
+
+    if value is None or value.strip() in _NAMED_TASKS:
+        return None if value is None else value.strip()
+    return [a.strip() for a in value.split(",") if a.strip()]
 
 
 def _locks(value: str | None) -> list[str] | None:
@@ -52,14 +67,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--urdf", help="run the default experiment on this URDF file or shipped robot name")
     r.add_argument("--ee-frame", help="end-effector frame: the tip of the controlled chain (with --urdf)")
     _add_chain_args(r)
-    r.add_argument("--task", help='task (with --urdf): xy, position, pose, or axes like "x,y,rz"')
+    r.add_argument("--task", help='task (with --urdf): xy, position, pose, or axes like "x,y,rz" or "y"')
     r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>)")
     r.add_argument(
         "--set",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a config value, e.g. --set sim.T=2 --set controllers[0].params.k1=5",
+        help=_SET_HELP,
     )
     r.add_argument("--no-html", action="store_true", help="do not write playback.html")
     r.add_argument("--no-figures", action="store_true", help="do not write figures/")
@@ -70,8 +85,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--scorecard", action="store_true", help="run the robustness scorecard (nrftc/scorecard.py)")
 
     c = sub.add_parser("check", help="validate a config and check the trajectory's reachability (no simulation)")
-    c.add_argument("config")
-    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    c.add_argument("config", help="experiment YAML (e.g. configs/paper_table2.yaml)")
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=_SET_HELP)
     c.add_argument("--lock", metavar="NAME[,NAME...]", help=_LOCK_HELP)
 
     sub.add_parser("list", help="list the registries and the shipped robots")
@@ -142,17 +157,21 @@ def _cmd_run(args) -> int:
     if args.urdf:
         from .defaults import default_config
 
-        task = args.task
-        if task and "," in task:
-            task = [a.strip() for a in task.split(",")]
-        config, notes = default_config(args.urdf, args.ee_frame, task, locked_joints=locks, **_chain_kwargs(args))
+        config, notes = default_config(
+            args.urdf, args.ee_frame, _task_arg(args.task), locked_joints=locks, **_chain_kwargs(args)
+        )
         echo(f"default experiment for {args.urdf}:")
         for n in notes:
             echo(f"  {n}")
+        default_sim = dict(config["sim"])
         config = apply_overrides(config, args.set)
         source: Any = config
         overrides: list[str] = []
         exp = build_experiment(config)
+        changed = [k for k in ("T", "dt", "control_dt", "integrator") if exp.resolved["sim"][k] != default_sim[k]]
+        if changed:  # the notes describe the default run: say what --set changed
+            echo(f"  --set: {_sim_values(exp.resolved['sim'], changed)} (the notes above describe the default: "
+                 f"{_sim_values(default_sim, changed)})")  # fmt: skip
     else:
         if args.ee_frame or args.task:
             raise _BadArgs("--ee-frame and --task go with --urdf; in a config use robot.ee_frame / robot.task")
@@ -188,11 +207,16 @@ def _cmd_run(args) -> int:
         from . import playback
 
         playback.close_viewer(playback.play(result.experiment.robot, result.logs))  # stops the server it started
-    if not result.ok:
-        for f in result.failures:
-            print(f"nrftc: run failed: {f}", file=sys.stderr)
-        return EXIT_RUN_FAILED
-    return EXIT_OK
+    from .manifest import exit_code
+
+    for f in result.failures:
+        print(f"nrftc: run failed: {f}", file=sys.stderr)
+    return exit_code(result.status)
+
+
+def _sim_values(sim: dict, keys: list[str]) -> str:
+    """``sim.T = 4 s, sim.integrator = rk4``: the given keys of a ``sim`` section with their units."""
+    return ", ".join(f"sim.{k} = {sim[k]}" if k == "integrator" else f"sim.{k} = {sim[k]:g} s" for k in keys)
 
 
 def _lock_override(locks: list[str] | None) -> list[str]:
@@ -407,14 +431,15 @@ class _BadArgs(Exception):
 def _stop_signals() -> Iterator[None]:
     """SIGTERM and SIGHUP raise :class:`~nrftc.exceptions.Terminated` (SIGINT already raises KeyboardInterrupt),
     so that every ``finally`` runs: the manifest is marked interrupted, child servers are stopped."""
-    from .exceptions import Terminated
+    from .exceptions import clear_stop, request_stop
 
     def handler(signum, frame):
         signal.signal(signum, signal.SIG_DFL)  # a second one stops at once, without clean-up
-        raise Terminated(signum, signal.Signals(signum).name)
+        raise request_stop(signum, signal.Signals(signum).name)  # recorded too: see exceptions.check_stop
 
     wanted = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
     previous = {}
+    clear_stop()
     for sig in wanted:
         with contextlib.suppress(ValueError, OSError):  # not the main thread: leave the handlers alone
             previous[sig] = signal.signal(sig, handler)
@@ -423,6 +448,7 @@ def _stop_signals() -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+        clear_stop()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -452,14 +478,14 @@ def main(argv: list[str] | None = None) -> int:
     except NrftcError as err:
         if args.debug:
             raise
-        print(f"nrftc: error: {err}", file=sys.stderr)
+        print(f"nrftc: error: {err.cli_message}", file=sys.stderr)
         return int(getattr(err, "exit_code", EXIT_BAD_INPUT))  # OutputError: 1 during a run
     except KeyboardInterrupt:
-        print("nrftc: interrupted", file=sys.stderr)
-        return 130
+        print("nrftc: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
     except Terminated as err:
         print(f"nrftc: interrupted ({err.name})", file=sys.stderr)
-        return 128 + err.signum
+        return signal_exit_code(err.signum)
     except Exception as err:  # an internal error: one line, no traceback unless --debug
         if args.debug:
             raise

@@ -37,17 +37,22 @@ from typing import Any
 import numpy as np
 
 from ._io import atomic_write_text, free_disk_bytes, os_cause
+from .checks import configured_events
 from .config import apply_overrides, build_experiment, load_experiment
-from .exceptions import NrftcError, OutputError, PlaybackError, Terminated
-from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run
+from .exceptions import NrftcError, OutputError, PlaybackError, RemedyError, Terminated
+from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run, run_status
 from .metrics import compute_metrics
 from .report import format_report
 from .scenario import Experiment
 from .simulation import SimulationLog
 
 
-class RunDirExists(NrftcError, FileExistsError):
-    """The run directory exists and is not empty (pass force=True / --force to reuse it)."""
+class RunDirExists(RemedyError, FileExistsError):
+    """The run directory exists and is not empty (pass force=True / --force to reuse it).
+
+    The message names the library's keywords (``force=True``, ``out_dir``) raised from
+    :func:`run_experiment`; the command prints its options (``--force``, ``--out``): ``cli_message``.
+    """
 
 
 @dataclass
@@ -74,6 +79,11 @@ class ExperimentResult:
     def ok(self) -> bool:
         """True if every controller ran to the end."""
         return not self.failures
+
+    @property
+    def status(self) -> str:
+        """The run's final manifest status: ``complete``, or ``partial`` when a controller stopped early."""
+        return run_status({name: str(log.status) for name, log in self.logs.items()})
 
 
 def _to_builtin(obj: Any) -> Any:
@@ -123,14 +133,19 @@ def make_run_dir(name: str, out_dir: str | os.PathLike | None, base: str, force:
 def _prepare_run_dir(run: Path, force: bool) -> Path:
     if run.exists() or run.is_symlink():
         if not run.is_dir():
-            raise RunDirExists(f"{run}: exists and is not a folder")
+            raise RunDirExists(f"{run}: exists and is not a folder", "choose another out_dir", "choose another --out")
         if _non_empty(run):
             if not force:
-                raise RunDirExists(f"{run}: run directory exists and is not empty; use --force to overwrite or --out")
+                raise RunDirExists(
+                    f"{run}: run directory exists and is not empty",
+                    "pass force=True to replace the previous run in it, or another out_dir",
+                    "use --force to overwrite or --out",
+                )
             if read_manifest(run) is None:
                 raise RunDirExists(
-                    f"{run}: not empty and holds no {MANIFEST}: not an nrftc run directory; --force replaces only a "
-                    "previous nrftc run, choose another --out"
+                    f"{run}: not empty and holds no {MANIFEST}: not an nrftc run directory",
+                    "force=True replaces only a previous nrftc run, choose another out_dir",
+                    "--force replaces only a previous nrftc run, choose another --out",
                 )
             remove_previous_run(run)
     run.mkdir(parents=True, exist_ok=True)
@@ -292,7 +307,7 @@ def run_experiment(
         with contextlib.suppress(OSError):  # a full disk may refuse even this: the manifest then says running
             manifest.finish(status, why)
         raise
-    manifest.finish("complete")
+    manifest.finish(result.status, "; ".join(result.failures))
     result.files.append(manifest.path)
     return result
 
@@ -331,21 +346,22 @@ def _run(
             failures.append(log.message)
             say(f"{ctrl.name}: FAILED: {log.message}")
         else:
-            rms = ", ".join(f"{a}={v:.3g}" for a, v in zip(robot.task.axes, mt["rms"]))
-            say(
-                f"{ctrl.name}: ok in {log.wall_time:.2f} s; RMS {rms}; max |e| after {exp.output['transient']:g} s: "
-                + ", ".join(f"{v:.3g}" for v in mt["max_abs_after"])
-            )
+            say(summary_line(exp, ctrl.name, mt))
     drawable = {k: v for k, v in logs.items() if len(v.t) >= 2}
     if want_figures and drawable:
         from .plots import write_figures
 
-        t_on = getattr(exp.human_force, "t_on", None)
+        t_on = next((t for key, _, t in configured_events(exp.resolved) if key == "human_force.t_on"), None)
         fig_dir = run_dir / "figures"
         tick = _stage(progress, "writing figures/")
         with _writing(fig_dir, manifest, record=False):  # a folder: its files are recorded once written
             written = write_figures(
-                drawable, robot.task.axes, fig_dir, transient=exp.output["transient"], t_force_on=t_on
+                drawable,
+                robot.task.axes,
+                fig_dir,
+                transient=exp.output["transient"],
+                t_force_on=t_on,
+                paper_figures=exp.output.get("paper_figures") or (),
             )
         tick()
         manifest.wrote(written)
@@ -370,6 +386,27 @@ def _run(
     return ExperimentResult(run_dir=run_dir, metrics=metrics, logs=logs, failures=failures, experiment=exp, files=files)
 
 
+def _axis_values(axes: Sequence[str], values: Sequence[float], fmt: str = ".3g") -> str:
+    """``x=0.0122 m, y=0.00221 m``: one value per task axis with its unit."""
+    return ", ".join(f"{a}={v:{fmt}} {'rad' if a.startswith('r') else 'm'}" for a, v in zip(axes, values))
+
+
+def summary_line(exp: Experiment, name: str, mt: dict) -> str:
+    """The one-line summary ``nrftc run`` prints for a controller that ran to the end.
+
+    Its window is the one the metrics used (``after_from``, ``after_whole_run``; :func:`nrftc.metrics.after_window`),
+    so a run shorter than the transient says "over the whole run", never a window that does not exist.
+    """
+    from .metrics import after_label
+
+    axes = exp.robot.task.axes
+    window = after_label(float(mt["transient"]), bool(mt["after_whole_run"]), float(mt["duration"]))
+    return (
+        f"{name}: ok in {mt['wall_time']:.2f} s; RMS {_axis_values(axes, mt['rms'])}; max |e| {window}: "
+        f"{_axis_values(axes, mt['max_abs_after'])}"
+    )
+
+
 def _stage(on: bool, what: str):
     """Print a stage line on stderr (when ``on``: a terminal, not --quiet); return a callable that prints its time."""
     import time
@@ -381,4 +418,4 @@ def _stage(on: bool, what: str):
     return lambda: print(f"nrftc: {what}: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
 
-__all__ = ["ExperimentResult", "RunDirExists", "format_report", "run_controller", "run_experiment"]
+__all__ = ["ExperimentResult", "RunDirExists", "format_report", "run_controller", "run_experiment", "summary_line"]
