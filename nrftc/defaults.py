@@ -56,6 +56,10 @@ from .sizing import (
 )
 from .task_dynamics import sigma_min_of
 
+T_DEFAULT = 10.0
+"""The default experiment's duration [s] (the paper's)."""
+T_ON = 4.0
+"""When the default human force starts [s] (the paper's)."""
 NULL_SPACE_KP = 100.0
 """Least null-space posture stiffness of the defaults [1/s^2] (natural frequency 10 rad/s, above the circle's pi)."""
 NULL_SPACE_KP_MAX = 1000.0
@@ -373,12 +377,13 @@ def default_config(
             f"{100 * path.velocity_ratio:.0f} % of the URDF limits (allowed {100 * VELOCITY_FRACTION:.0f} %), "
             f"nominal torques <= {100 * path.effort_ratio:.0f} % of the effort limits (allowed "
             f"{100 * EFFORT_FRACTION:.0f} %)" + (f"; {'; '.join(shrink)}" if shrink else ""),
-            f"human force: {famp:g} N sin(5 (t - 4)) on {[robot.task.axes[i] for i in f_axes]} from t = 4 s "
+            f"human force: {famp:g} N sin(5 (t - {T_ON:g})) on {[robot.task.axes[i] for i in f_axes]} "
+            f"from t = {T_ON:g} s "
             f"(min(5.5 N, 10 % of the arm's weight, 20 % of an effort limit "
             f"as joint torque); smooth onset); f_bar = {[f_bar[i] for i in f_axes]} N",
             f"disturbance: a_i sin(qdot_i) with a = {amp_dist} N m (1 rad/s^2 x D_ii(q0), at most 5 % of the "
             "effort limit)",
-            "controllers: NRFTC vs LSMC (eq. 32); 10 s, RK4 1 ms, control 1 kHz",
+            f"controllers: NRFTC vs LSMC (eq. 32); {T_DEFAULT:g} s, RK4 1 ms, control 1 kHz",
             *_gain_notes(robot, gains),
         ]
         if path.problem:
@@ -399,12 +404,12 @@ def default_config(
                 "type": "sinusoid",
                 "amplitude": amplitude,
                 "omega": 5.0,
-                "phase": [-5.0 * 4.0 if i in f_axes else 0.0 for i in range(m)],
-                "t_on": 4.0,
+                "phase": [-5.0 * T_ON if i in f_axes else 0.0 for i in range(m)],
+                "t_on": T_ON,
                 "Kf": 1.0,
             },
             "disturbance": {"type": "paper", "amplitudes": amp_dist},
-            "sim": {"T": 10.0, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"},
+            "sim": {"T": T_DEFAULT, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"},
             "controllers": [
                 {
                     "name": "NRFTC",
