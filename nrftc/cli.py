@@ -358,22 +358,24 @@ def _cmd_sweep(args) -> int:
         echo=echo,
     )
     if args.dry_run:
-        import os
-
         n_ctrl = len(result.points[0].config.get("controllers", [])) if result.points else 0
-        w = 1 if args.scheduler else (args.workers or os.cpu_count() or 1)
-        print(
-            f"{args.sweep}: {result.n_points} points valid ({n_ctrl} controllers each); estimated "
-            f"{result.estimate:.0f} s on one core, about {result.estimate / w:.0f} s on {w} local workers"
+        valid = (
+            f"{result.n_points} points valid"
+            if result.n_checked == result.n_points
+            else f"{result.n_points} points ({result.n_checked} of them, spread evenly, valid)"
         )
+        wall = result.wall.describe() if result.wall is not None else "nothing to run"
+        print(f"{args.sweep}: {valid} ({n_ctrl} controllers each); {wall}")
         return EXIT_OK
     print(
         f"results: {result.out_dir} ({result.status}: {result.n_run} points run, {result.n_skipped} skipped, "
         f"{result.n_failed} with a controller not ok)"
     )
     if result.status == "interrupted":
-        print("nrftc: sweep interrupted; finished points are kept (rerun with --resume)", file=sys.stderr)
-        return 130
+        sig = result.stopped_by or int(signal.SIGINT)
+        name = signal.Signals(sig).name
+        print(f"nrftc: sweep interrupted ({name}); finished points are kept (rerun with --resume)", file=sys.stderr)
+        return 128 + sig
     if result.status != "complete":
         for m in result.messages:
             print(f"nrftc: sweep: {m}", file=sys.stderr)

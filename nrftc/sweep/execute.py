@@ -1,4 +1,4 @@
-"""``nrftc.run_sweep``: validate every point, run them on Dask, keep every finished point on disk.
+"""``nrftc.run_sweep``: validate the points, run them on Dask batch by batch, keep every finished point on disk.
 
 By default an embedded ``LocalCluster`` (one process per core, one thread each, BLAS threads
 pinned to 1) runs the points; ``scheduler="tcp://HOST:PORT"`` uses a running cluster and starts
@@ -6,16 +6,25 @@ nothing locally. Short points are batched so that a task lasts about ``batch_sec
 whose worker dies is rerun by Dask; the client writes each task's rows once, and the merge keeps
 one row per (config hash, controller), so every point appears exactly once.
 
-The sweep folder (``out_dir``, default ``runs/sweeps/<name>``) receives ``sweep.yaml`` (the sweep
-as resolved: base file, axes values, point count), ``run.json`` (the manifest: status
-``running`` -> ``complete`` / ``failed`` / ``interrupted``, written atomically), ``results.parquet``
-(see :mod:`nrftc.sweep.results`), ``report.md`` and ``figures/`` (see :mod:`nrftc.sweep.report`).
+Points are never all in memory at once beyond :data:`~nrftc.sweep.spec.POINT_LIMIT`: a sweep of
+at most that many points is validated whole before anything runs; a larger one (``yes``) has
+:data:`VALIDATE_SAMPLE` points spread over it validated first, then each batch is built,
+validated and submitted as the workers take them (at most a few batches per worker in flight).
+Before any work the memory a run holds and the disk it writes are estimated and checked
+(:mod:`nrftc.sweep.estimate`): a run that would not fit is refused (exit code 2).
+
+The sweep folder (``out_dir``, default ``runs/sweeps/<name>``) receives ``run.json`` (the
+manifest of :mod:`nrftc.manifest`, as ``nrftc run`` writes it: status ``running`` ->
+``complete`` / ``failed`` / ``interrupted``, every file listed before it is written, plus the
+sweep's counts), ``sweep.yaml`` (the sweep as resolved: base file, axes values, point count),
+``results.parquet`` (see :mod:`nrftc.sweep.results`), ``report.md`` and ``figures/`` (see
+:mod:`nrftc.sweep.report`). A folder that cannot be created or written is an
+:class:`~nrftc.exceptions.OutputError` (``cannot write: ...``, exit code 2) before any work.
 """
 
 from __future__ import annotations
 
-import datetime as _dt
-import json
+import contextlib
 import math
 import os
 import shutil
@@ -23,29 +32,31 @@ import signal
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .._io import atomic_write_text
-from ..exceptions import NrftcError
-from ..kernels import warm
+from .._io import available_memory_bytes, os_cause
+from ..exceptions import NrftcError, OutputError, Terminated
+from ..manifest import RunManifest
 from . import results as res
-from .points import Point, Prepared, expand, prepare, resolve_points
-from .spec import SchedulerUnreachable, SweepSpec, check_point_limit, load_sweep, parse_sweep
+from .cluster import CONNECT_TIMEOUT, WORKER_ENV, Starter, connect, shutdown, threading_main
+from .estimate import Estimate, calibrate, check_memory, estimate, memory_estimate, process_age, start_and_stop
+from .points import Point, Prepared, expand, iter_points, prepare, resolve_points, sample_ids
+from .spec import POINT_LIMIT, SweepError, SweepSpec, check_point_limit, load_sweep, parse_sweep
 from .worker import point_payload, run_batch
 
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-CONNECT_TIMEOUT = 5.0  # [s] for --scheduler
+#: points validated before a sweep larger than POINT_LIMIT runs (spread evenly, first and last included)
+VALIDATE_SAMPLE = 200
+#: batches per worker submitted ahead of the results
+IN_FLIGHT_PER_WORKER = 4
+
+__all__ = ["CONNECT_TIMEOUT", "WORKER_ENV", "SweepDirExists", "SweepResult", "connect", "probe_seconds", "run_sweep"]
 
 
 class SweepDirExists(NrftcError, FileExistsError):
     """The sweep folder holds results and neither ``resume`` nor ``force`` was given."""
-
-
-class _Terminated(BaseException):
-    """SIGTERM during a sweep (handled like Ctrl-C: keep what finished)."""
 
 
 @dataclass
@@ -59,8 +70,14 @@ class SweepResult:
         n_run: points run now; n_failed: points with a controller not ``ok``.
         estimate: estimated run time of the points to run, on one core [s].
         results: path of ``results.parquet`` (None if nothing ran).
-        points: the points (with hashes).
+        points: the points (with hashes): all of them up to :data:`~nrftc.sweep.spec.POINT_LIMIT`
+            points, else the :data:`VALIDATE_SAMPLE` validated before the run.
         messages: task errors (a point that could not run at all).
+        wall: the wall-time estimate (:class:`~nrftc.sweep.estimate.Estimate`; None if nothing runs).
+        n_checked: points validated before the run (all, or the sample of a large sweep).
+        stopped_by: the signal that interrupted the run (``signal.SIGINT``, ``SIGTERM``, ...), else 0.
+        memory: bytes a run holds at its peak (the estimate checked before work).
+        warnings: one-line warnings given before the work (also passed to ``echo``).
     """
 
     out_dir: Path | None
@@ -73,10 +90,11 @@ class SweepResult:
     results: Path | None = None
     points: list[Point] = field(default_factory=list)
     messages: list[str] = field(default_factory=list)
-
-
-def _now() -> str:
-    return _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+    wall: Estimate | None = None
+    n_checked: int = 0
+    stopped_by: int = 0
+    memory: int = 0
+    warnings: list[str] = field(default_factory=list)
 
 
 def _job(prep: Prepared) -> dict[str, Any]:
@@ -95,7 +113,16 @@ def _meta(prep: Prepared) -> dict[str, Any]:
         "name": s.name,
         "mode": s.mode,
         "axes": [
-            {"key": a.key, "column": a.column, "values": list(a.values), "low": a.low, "high": a.high, "log": a.log}
+            {
+                "key": a.key,
+                "column": a.column,
+                "values": list(a.values),
+                "low": a.low,
+                "high": a.high,
+                "log": a.log,
+                "unit": a.unit,
+                "scale": a.scale,
+            }
             for a in s.axes
         ],
         "controllers": list(prep.selected),
@@ -107,39 +134,8 @@ def _meta(prep: Prepared) -> dict[str, Any]:
     }
 
 
-def probe_seconds(prep: Prepared, point: Point, steps: tuple[int, int] = (10, 60)) -> float:
-    """Estimated wall time [s] of one point (all its controllers) from two short probe runs.
-
-    The first selected controller runs ``steps[0]`` and ``steps[1]`` control steps; the time per
-    step is the difference, the fixed cost the rest (a line through both), extrapolated to ``sim.T``.
-    """
-    from ..config import build_experiment
-    from ..experiment import run_controller
-    from .worker import robot_cache
-
-    base = json.loads(json.dumps(point.config))
-    sim0 = dict(base.get("sim") or {})
-    cdt = float(sim0.get("control_dt") or sim0.get("dt") or 1e-3)
-    T = float(sim0.get("T") or 10.0)
-    times = []
-    with robot_cache():
-        for n in steps:
-            cfg = dict(base, sim={**sim0, "T": min(T, n * cdt)})
-            t0 = time.perf_counter()
-            exp = build_experiment(cfg, source=prep.spec.base_source, base_dir=prep.spec.base_dir)
-            run_controller(exp, exp.build_controllers()[0])
-            times.append(time.perf_counter() - t0)
-    n0, n1 = (min(T / cdt, n) for n in steps)
-    per_step = max(times[1] - times[0], 0.0) / max(n1 - n0, 1.0)
-    fixed = max(times[0] - per_step * n0, 0.0)
-    return (fixed + per_step * T / cdt) * len(prep.selected)
-
-
-def _write_manifest(path: Path, manifest: dict[str, Any]) -> None:
-    atomic_write_text(path, json.dumps(manifest, indent=2, default=str) + "\n")
-
-
-def _write_sweep_yaml(path: Path, prep: Prepared, n: int) -> None:
+def _sweep_yaml(prep: Prepared, n: int) -> str:
+    """The text of ``sweep.yaml``: the sweep as resolved (base file, ``set``, controllers, every axis's values)."""
     import yaml
 
     s = prep.spec
@@ -154,6 +150,7 @@ def _write_sweep_yaml(path: Path, prep: Prepared, n: int) -> None:
             {
                 "key": a.key,
                 "name": a.column,
+                **({"unit": a.unit} if a.unit else {}),
                 **(
                     {"values": list(a.values)}
                     if a.values
@@ -169,71 +166,77 @@ def _write_sweep_yaml(path: Path, prep: Prepared, n: int) -> None:
         "success": s.success,
         "points": n,
     }
-    atomic_write_text(path, yaml.safe_dump(doc, sort_keys=False))
-
-
-def connect(scheduler: str | None, workers: int | None, quiet: bool = True):
-    """``(client, cluster)``: a Client of the given scheduler, or of a new LocalCluster (cluster is then not None).
-
-    Raises:
-        SchedulerUnreachable: the scheduler does not answer within :data:`CONNECT_TIMEOUT`.
-    """
-    import logging
-
-    import dask
-    from distributed import Client, LocalCluster
-
-    if scheduler:
-        addr = scheduler if "://" in scheduler else f"tcp://{scheduler}"
-        log = logging.getLogger("distributed")
-        old = log.level
-        log.setLevel(logging.CRITICAL)
-        try:
-            with dask.config.set({"distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT}s"}):
-                client = Client(addr, timeout=f"{CONNECT_TIMEOUT}s", set_as_default=False)
-        except (OSError, ValueError, TypeError) as err:
-            raise SchedulerUnreachable(
-                f"--scheduler {scheduler}: no Dask scheduler answers there within {CONNECT_TIMEOUT:g} s "
-                f"({type(err).__name__}); start one with `dask scheduler` or drop --scheduler to run locally"
-            ) from err
-        finally:
-            log.setLevel(old)
-        return client, None
-    n = workers or os.cpu_count() or 1
-    warm()  # compile the control kernel once here, so the workers load it from the cache
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        env=dict(WORKER_ENV),
-        silence_logs=logging.ERROR if quiet else logging.WARNING,
-    )
-    return Client(cluster, set_as_default=False), cluster
-
-
-def _batches(todo: list[Point], per_point: float, n_workers: int, batch_seconds: float) -> list[list[Point]]:
-    by_time = max(1, int(batch_seconds / max(per_point, 1e-6)))
-    by_spread = max(1, math.ceil(len(todo) / (4 * max(1, n_workers))))
-    size = min(by_time, by_spread)
-    return [todo[i : i + size] for i in range(0, len(todo), size)]
+    return yaml.safe_dump(doc, sort_keys=False)
 
 
 def _prepare_dir(out: Path, resume: bool, force: bool) -> None:
+    """Create (or clean, with ``force``) the sweep folder before any work.
+
+    Raises:
+        SweepDirExists: a file in the way, or results there and neither ``resume`` nor ``force``.
+        OutputError: (exit code 2) the folder cannot be created or cleaned (read-only, ``/proc``, a name too long).
+    """
+    try:
+        _prepare_dir_unchecked(out, resume, force)
+    except OSError as err:
+        if isinstance(err, NrftcError):  # SweepDirExists, OutputError: already ours
+            raise
+        raise OutputError(err.filename or out, os_cause(err)) from err
+
+
+def _prepare_dir_unchecked(out: Path, resume: bool, force: bool) -> None:
     if out.exists() and not out.is_dir():
         raise SweepDirExists(f"{out}: exists and is not a folder")
     has = out.is_dir() and ((out / res.RESULTS).is_file() or (out / res.SHARDS).is_dir())
     if has and not resume and not force:
         raise SweepDirExists(f"{out}: holds sweep results; use --resume to finish them or --force to start over")
     if force and not resume and out.is_dir():
-        for name in (res.RESULTS, res.SHARDS, "figures", "report.md", "run.json"):
+        for name in (res.RESULTS, res.SHARDS, "figures", "report.md", "run.json", ".run.json.reserve"):
             p = out / name
             if p.is_dir():
                 shutil.rmtree(p)
             elif p.exists():
                 p.unlink()
     out.mkdir(parents=True, exist_ok=True)
+
+
+def probe_seconds(prep: Prepared, point: Point, steps: tuple[int, int] = (100, 2000)) -> float:
+    """Estimated cost [s] on one core of one resolved point (all its controllers).
+
+    From :func:`nrftc.sweep.estimate.calibrate` (measured once per process and sweep base, with
+    probe runs of :data:`~nrftc.sweep.estimate.PROBE_STEPS` steps; ``steps`` is kept for callers
+    of the earlier signature and not used).
+    """
+    del steps
+    n = point.steps or _steps_of(prep, point)
+    return calibrate(prep, point).point_seconds(n)
+
+
+def _steps_of(prep: Prepared, point: Point) -> int:
+    from ..config import build_experiment
+
+    exp = build_experiment(point.config, source=prep.spec.base_source, base_dir=prep.spec.base_dir)
+    return int(exp.sim.n_control)
+
+
+def _batches(todo: list[Point], per_point: float, n_workers: int, batch_seconds: float) -> list[list[Point]]:
+    size = _batch_size(len(todo), per_point, n_workers, batch_seconds)
+    return [todo[i : i + size] for i in range(0, len(todo), size)]
+
+
+def _batch_size(n_todo: int, per_point: float, n_workers: int, batch_seconds: float) -> int:
+    """Points per task: about ``batch_seconds`` of work, and at least 4 tasks per worker."""
+    by_time = max(1, int(batch_seconds / max(per_point, 1e-6)))
+    by_spread = max(1, math.ceil(n_todo / (4 * max(1, n_workers))))
+    return min(by_time, by_spread)
+
+
+def _load(sweep: str | os.PathLike | Mapping | SweepSpec) -> SweepSpec:
+    if isinstance(sweep, SweepSpec):
+        return sweep
+    if isinstance(sweep, Mapping):
+        return parse_sweep(sweep)
+    return load_sweep(sweep)
 
 
 def run_sweep(
@@ -259,7 +262,8 @@ def run_sweep(
         workers: local worker processes (default: one per core); ignored with ``scheduler``.
         scheduler: address of a running Dask scheduler (``tcp://HOST:PORT``).
         resume: skip the points whose config hash is already in the folder's table.
-        dry_run: validate every point and estimate the time; run nothing, write nothing.
+        dry_run: count the points, validate them (a sample of a large sweep), estimate the time and
+            memory; run nothing, write nothing.
         force: start over in a folder that holds results.
         yes: allow more than :data:`~nrftc.sweep.spec.POINT_LIMIT` points.
         progress: a progress bar (default: when stderr is a terminal).
@@ -268,182 +272,212 @@ def run_sweep(
         echo: callable for one-line messages (default: none).
 
     Returns:
-        :class:`SweepResult`.
+        :class:`SweepResult`; an interrupted run returns with status ``interrupted`` and
+        ``stopped_by`` the signal.
 
     Raises:
-        SweepError / ConfigError: a bad sweep or point, before anything runs.
+        SweepError / ConfigError: a bad sweep or point, a success threshold nothing can meet, a run
+            that would not fit in memory, before anything runs.
+        OutputError: the folder cannot be created or written, or too little free disk (exit code 2).
         SchedulerUnreachable: ``scheduler`` does not answer.
         SweepDirExists: the folder has results and neither ``resume`` nor ``force``.
     """
     say = echo or (lambda msg: None)
-    if isinstance(sweep, SweepSpec):
-        spec = sweep
-    elif isinstance(sweep, Mapping):
-        spec = parse_sweep(sweep)
-    else:
-        spec = load_sweep(sweep)
+    spec = _load(sweep)
     check_point_limit(spec, yes)
     out = Path(out_dir) if out_dir is not None else Path("runs") / "sweeps" / spec.name
     # a scheduler is connected first (fail fast, before any work); a local cluster starts in the background
     # while the points are validated (its workers import nrftc meanwhile)
-    remote = None if dry_run else _Starter(scheduler, workers)
+    remote = None if dry_run else Starter(scheduler, workers)
     try:
-        return _run(spec, out, remote, workers, scheduler, resume, dry_run, force, progress, report, batch_seconds, say)
+        args = (workers, scheduler, resume, dry_run, force, progress, report, batch_seconds, say)
+        return _run(spec, out, remote, *args)
     except BaseException:
         if remote is not None:
             remote.discard()
         raise
 
 
-def _warm_worker() -> bool:
-    """Import what a point needs and load the compiled kernels (once on each worker, while the client validates)."""
-    from .. import config, experiment  # noqa: F401
-    from . import worker  # noqa: F401
+def _check_memory(spec: SweepSpec, prep: Prepared, dry_run: bool, say) -> tuple[int, list[str]]:
+    """The memory estimate [bytes], checked: refused in a run, a warning in a dry run.
 
-    warm()  # the parent compiled them before starting the workers: this loads the cache
-    return True
+    Raises:
+        SweepError: a run (or, in a dry run, the random draws alone) would not fit in memory.
+    """
+    need = memory_estimate(spec, len(prep.selected), len(prep.task_axes))
+    avail = available_memory_bytes()
+    why = check_memory(spec, need, avail)
+    warnings: list[str] = []
+    if why and (not dry_run or (avail is not None and need.draws > avail)):
+        raise SweepError("axes", f"{spec.n_points} points", why, spec.source)
+    if why:
+        warnings.append(f"warning: {why}: the run would be refused")
+    for w in warnings:
+        say(w)
+    return need.total, warnings
 
 
-class _Starter:
-    """The Dask client: connected now (``scheduler``), or a LocalCluster started in a background thread."""
+def _open_dir(out: Path, resume: bool, force: bool, table_bytes: int) -> None:
+    """Create the folder and check its free disk for the table and the figures (exit code 2 on failure)."""
+    from ..experiment import check_output_space
 
-    def __init__(self, scheduler: str | None, workers: int | None):
-        import threading
-
-        self._value: tuple[Any, Any] | None = None
-        self._error: BaseException | None = None
-        self._thread: threading.Thread | None = None
-        if scheduler:
-            self._value = connect(scheduler, None)
-        else:
-            self._thread = threading.Thread(target=self._start, args=(workers,), daemon=True)
-            self._thread.start()
-
-    def _start(self, workers: int | None) -> None:
-        try:
-            client, cluster = connect(None, workers)
-            self._value = (client, cluster)
-            client.run(_warm_worker)
-        except BaseException as err:  # handed to the main thread by get()
-            self._error = err
-
-    def get(self) -> tuple[Any, Any]:
-        """``(client, cluster)``; waits for the local cluster; re-raises its start error."""
-        if self._thread is not None:
-            self._thread.join()
-        if self._error is not None and self._value is None:
-            raise self._error
-        assert self._value is not None
-        return self._value
-
-    def discard(self) -> None:
-        """Close whatever was started (waits for a start under way)."""
-        if self._thread is not None:
-            self._thread.join()
-        if self._value is not None:
-            _shutdown(*self._value)
-            self._value = None
+    existed = out.exists()
+    _prepare_dir(out, resume, force)
+    try:
+        check_output_space(out, table_bytes + (9 << 20))
+    except OutputError:
+        if not existed:
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
 
 
 def _run(spec, out, remote, workers, scheduler, resume, dry_run, force, progress, report, batch_seconds, say):
-    tmp_variants = None
-    if dry_run:
-        tmp_variants = tempfile.mkdtemp(prefix="nrftc-sweep-")
-        variant_dir = Path(tmp_variants)
-    else:
-        _prepare_dir(out, resume, force)
-        variant_dir = out / "urdf"
+    from .spec import success_warnings
+
+    age, entered, timing = process_age(), time.monotonic(), {"reachability": 0.0}
+    tmp_variants = tempfile.mkdtemp(prefix="nrftc-sweep-") if dry_run else None
+    variant_dir = Path(tmp_variants) if tmp_variants else out / "urdf"
     try:
         prep = prepare(spec, variant_dir)
-        points = expand(prep)
-        resolve_points(prep, points, reachability=200 if dry_run else 0)
+        warnings = success_warnings(spec, prep)
+        for line in warnings:
+            say(line)
+        memory, more = _check_memory(spec, prep, dry_run, say)
+        warnings += more
+        if not dry_run:
+            _open_dir(out, resume, force, memory // 3)
+        n = spec.n_points
+        points: list[Point] | None = expand(prep) if n <= POINT_LIMIT else None
+        checked = points if points is not None else list(iter_points(prep, sample_ids(n, VALIDATE_SAMPLE)))
+        resolve_points(prep, checked, reachability=200 if dry_run else 0, timing=timing)
         done = res.done_hashes(out) if resume and not dry_run else set()
-        todo = [p for p in points if p.hash not in done]
-        per_point = probe_seconds(prep, todo[0]) if todo else 0.0
-        estimate = per_point * len(todo)
+        steps = sum(p.steps for p in checked) / max(1, len(checked))
+        todo = None if points is None else [p for p in points if p.hash not in done]
+        n_todo = len(todo) if todo is not None else max(0, n - len(done))
+        result = SweepResult(
+            None if dry_run else out,
+            "dry-run" if dry_run else "running",
+            n,
+            n - n_todo if dry_run else 0,
+            points=checked,
+            n_checked=len(checked),
+            memory=memory,
+            warnings=warnings,
+        )
+        if dry_run:  # what the run will do before its first point: this much, less the reachability checks
+            work = time.monotonic() - entered - timing["reachability"]
+            cal = calibrate(prep, checked[0])
+            n_workers = 1 if scheduler else (workers or os.cpu_count() or 1)
+            start, finish = (0.0, 0.0) if scheduler or not n_todo else start_and_stop(n_workers)
+            before = age + max(work, start) + cal.took
+            result.wall = estimate(cal, steps, n_todo, n_workers, before=before, finish=finish, local=not scheduler)
+            result.estimate = result.wall.one_core
+            return result
     finally:
         if tmp_variants:
             shutil.rmtree(tmp_variants, ignore_errors=True)
-    if dry_run:
-        return SweepResult(None, "dry-run", len(points), len(points) - len(todo), estimate=estimate, points=points)
-    return _execute(
-        prep, points, todo, out, per_point, estimate, workers, scheduler, remote, progress, report, batch_seconds, say
+    args = (workers, scheduler, remote, progress, report, batch_seconds, say)
+    return _execute(prep, result, todo, done, steps, out, *args)
+
+
+def _stream(prep: Prepared, todo: list[Point] | None, done: set[str], size: int, result: SweepResult):
+    """Batches of resolved points not yet done: from the list, or built and validated batch by batch."""
+    if todo is not None:
+        for i in range(0, len(todo), size):
+            yield todo[i : i + size]
+        return
+    batch: list[Point] = []
+    for p in iter_points(prep):
+        batch.append(p)
+        if len(batch) == size:
+            yield from _resolved(prep, batch, done, result)
+            batch = []
+    if batch:
+        yield from _resolved(prep, batch, done, result)
+
+
+def _resolved(prep: Prepared, batch: list[Point], done: set[str], result: SweepResult) -> Iterator[list[Point]]:
+    resolve_points(prep, batch)
+    keep = [p for p in batch if p.hash not in done]
+    result.n_skipped += len(batch) - len(keep)
+    if keep:
+        yield keep
+
+
+def _start_manifest(prep: Prepared, out: Path, result: SweepResult, scheduler: str | None) -> RunManifest:
+    """``run.json`` through :mod:`nrftc.manifest` (status ``running``), then ``sweep.yaml``; exit code 2 on failure."""
+    text = _sweep_yaml(prep, result.n_points)
+    man = RunManifest.start(out, prep.spec.name, text)
+    man.data.update(
+        kind="sweep",
+        sweep_file=prep.spec.source,
+        base=prep.spec.base_source,
+        points=result.n_points,
+        skipped=result.n_skipped,
+        done=0,
+        failed_points=0,
+        scheduler=scheduler or "local",
+        workers=None,
+        estimate_s=None,
+        argv=list(sys.argv),
+        errors=[],
+        controllers={c: {"ok": 0, "failed": 0, "diverged": 0} for c in prep.selected},
     )
+    man.write(during_run=False)
+    path = out / "sweep.yaml"
+    man.will_write(path)
+    try:
+        from .._io import atomic_write_text
+
+        atomic_write_text(path, text)
+    except OSError as err:
+        raise OutputError(path, os_cause(err)) from err
+    return man
 
 
-def _execute(
-    prep, points, todo, out, per_point, estimate, workers, scheduler, remote, progress, report, batch_seconds, say
-):
+def _execute(prep, result, todo, done, steps, out, workers, scheduler, remote, progress, report, batch_seconds, say):
     from distributed import as_completed
 
-    _write_sweep_yaml(out / "sweep.yaml", prep, len(points))
-    manifest: dict[str, Any] = {
-        "kind": "sweep",
-        "name": prep.spec.name,
-        "status": "running",
-        "started": _now(),
-        "finished": None,
-        "sweep_file": prep.spec.source,
-        "base": prep.spec.base_source,
-        "points": len(points),
-        "skipped": len(points) - len(todo),
-        "done": 0,
-        "failed_points": 0,
-        "scheduler": scheduler or "local",
-        "workers": None,
-        "estimate_s": estimate,
-        "argv": sys.argv,
-    }
-    mpath = out / "run.json"
-    _write_manifest(mpath, manifest)
-    result = SweepResult(out, "running", len(points), len(points) - len(todo), estimate=estimate, points=points)
-    client = None
+    man = _start_manifest(prep, out, result, scheduler)
+    if todo is not None:
+        result.n_skipped = result.n_points - len(todo)
+        man.data["skipped"] = result.n_skipped
+    n_todo = len(todo) if todo is not None else max(0, result.n_points - len(done))
     bar = None
     old_term = None
+    status, why, failure = "failed", "", None
     if progress is None:
         progress = sys.stderr.isatty()
     try:
         if threading_main():
 
             def _on_term(signum, frame):
-                raise _Terminated()
+                raise Terminated(signum, signal.Signals(signum).name)
 
             old_term = signal.signal(signal.SIGTERM, _on_term)
-        if todo:
-            say(f"{len(todo)} points to run ({result.n_skipped} already done), about {estimate:.0f} s on one core")
+        if n_todo:
             client = remote.get()[0]
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
-            manifest["workers"] = n_workers
-            job = _job(prep)
-            batches = _batches(todo, per_point, n_workers, batch_seconds)
-            futures = [
-                client.submit(run_batch, job, [point_payload(p) for p in b], pure=False, retries=1) for b in batches
-            ]
-            sizes = {f.key: len(b) for f, b in zip(futures, batches)}
-            if progress:
-                from tqdm import tqdm
-
-                bar = tqdm(total=len(todo), unit="pt", desc=prep.spec.name)
-            for fut in as_completed(futures, loop=client.loop):
-                try:
-                    rows = fut.result()
-                except Exception as err:  # a task Dask gave up on (e.g. its workers kept dying)
-                    result.messages.append(f"{sizes[fut.key]} points not run: {type(err).__name__}: {err}")
-                    continue
-                res.write_shard(out, rows)
-                failed = len({r["point_id"] for r in rows if r["status"] != "ok"})
-                result.n_run += sizes[fut.key]
-                result.n_failed += failed
-                manifest["done"], manifest["failed_points"] = result.n_run, result.n_failed
-                _write_manifest(mpath, manifest)
-                if bar is not None:
-                    bar.update(sizes[fut.key])
-                    bar.set_postfix(failed=result.n_failed)
-        result.status = "failed" if result.messages else "complete"
-    except (KeyboardInterrupt, _Terminated):
-        result.status = "interrupted"
-    except BaseException:
-        result.status = "failed"
+            cal = calibrate(prep, result.points[0])  # on an idle machine: the workers wait for their first task
+            finish = 0.0 if scheduler else start_and_stop(n_workers, remote.startup or 0.0)[1]
+            wall = estimate(cal, steps, n_todo, n_workers, before=process_age(), finish=finish, local=not scheduler)
+            result.wall, result.estimate = wall, wall.one_core
+            man.data.update(workers=n_workers, estimate_s=round(wall.wall, 3))
+            man.write()
+            say(f"{n_todo} points to run ({result.n_skipped} already done); {wall.describe()}")
+            size = _batch_size(n_todo, wall.per_point, n_workers, batch_seconds)
+            bar = _bar(progress, n_todo, prep.spec.name)
+            _run_batches(client, as_completed, prep, _stream(prep, todo, done, size, result), n_workers, result, man,
+                         out, bar)  # fmt: skip
+        status = "failed" if result.messages else "complete"
+        why = "; ".join(result.messages[:3])
+    except KeyboardInterrupt:
+        status, why, result.stopped_by = "interrupted", "stopped by SIGINT", int(signal.SIGINT)
+    except Terminated as err:
+        status, why, result.stopped_by = "interrupted", str(err), err.signum
+    except BaseException as err:
+        status, why, failure = "failed", f"{type(err).__name__}: {err}", err
         raise
     finally:
         if bar is not None:
@@ -451,37 +485,86 @@ def _execute(
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
         remote.discard()  # the client and the local cluster, if any
-        result.results = res.merge(out, _meta(prep))
-        manifest.update(status=result.status, finished=_now(), errors=result.messages)
-        _write_manifest(mpath, manifest)
+        result.status = status
+        with _finishing(man, failure):
+            man.will_write(out / res.RESULTS)
+            result.results = res.merge(out, _meta(prep))
+            man.data.update(done=result.n_run, failed_points=result.n_failed, skipped=result.n_skipped)
+            man.data["errors"] = list(result.messages)
+            if failure is not None:
+                man.finish("failed", why)
     if report and result.results is not None:
         from .report import render_report
 
-        render_report(out)
+        with _finishing(man, None):
+            man.will_write(out / "report.md")
+            render_report(out)
+            man.wrote(sorted((out / "figures").glob("*.png")))
+    man.finish(status, why)
     return result
 
 
-def threading_main() -> bool:
-    """True in the main thread (where signal handlers can be set)."""
-    import threading
+@contextlib.contextmanager
+def _finishing(man: RunManifest, failure: BaseException | None):
+    """Mark the manifest ``failed`` if the block raises (and no earlier failure is being raised)."""
+    try:
+        yield
+    except BaseException as err:
+        if failure is None:
+            with contextlib.suppress(OSError):
+                man.finish("failed", f"{type(err).__name__}: {err}")
+        raise
 
-    return threading.current_thread() is threading.main_thread()
+
+def _bar(progress: bool, total: int, name: str):
+    if not progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="pt", desc=name)
+
+
+def _run_batches(client, as_completed, prep, batches, n_workers, result, man, out, bar) -> None:
+    """Submit the batches a few per worker ahead; write each finished one as a shard and count it."""
+    job = _job(prep)
+    ahead = IN_FLIGHT_PER_WORKER * n_workers
+    sizes: dict[str, int] = {}
+    queue = as_completed([], loop=client.loop)
+
+    def submit() -> bool:
+        batch = next(batches, None)
+        if batch is None:
+            return False
+        fut = client.submit(run_batch, job, [point_payload(p) for p in batch], pure=False, retries=1)
+        sizes[fut.key] = len(batch)
+        queue.add(fut)
+        return True
+
+    for _ in range(ahead):
+        if not submit():
+            break
+    counts = man.data["controllers"]
+    for fut in queue:
+        n = sizes.pop(fut.key)
+        try:
+            rows = fut.result()
+        except Exception as err:  # a task Dask gave up on (e.g. its workers kept dying)
+            result.messages.append(f"{n} points not run: {type(err).__name__}: {err}")
+        else:
+            res.write_shard(out, rows)
+            result.n_run += n
+            result.n_failed += len({r["point_id"] for r in rows if r["status"] != "ok"})
+            for r in rows:
+                c = counts.setdefault(r["controller"], {"ok": 0, "failed": 0, "diverged": 0})
+                c[r["status"]] = c.get(r["status"], 0) + 1
+            man.data.update(done=result.n_run, failed_points=result.n_failed, skipped=result.n_skipped)
+            man.write()
+            if bar is not None:
+                bar.update(n)
+                bar.set_postfix(failed=result.n_failed)
+        submit()
 
 
 def _shutdown(client, cluster) -> None:
-    """Close the client, then the local cluster; Dask's log noise of a closing cluster is silenced."""
-    import contextlib
-    import logging
-
-    log = logging.getLogger("distributed")
-    old = log.level
-    log.setLevel(logging.CRITICAL)
-    try:
-        if client is not None:
-            with contextlib.suppress(Exception):
-                client.close(timeout=5)
-        if cluster is not None:
-            with contextlib.suppress(Exception):
-                cluster.close(timeout=10)
-    finally:
-        log.setLevel(old)
+    """Close the client, then the local cluster (see :func:`nrftc.sweep.cluster.shutdown`)."""
+    shutdown(client, cluster)

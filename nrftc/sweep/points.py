@@ -13,11 +13,11 @@ point keeps its seed when the sweep grows (more repeats, a longer axis in random
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import math
 import re
-from collections.abc import Sequence
+import time
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,6 +45,8 @@ class Point:
         overrides: ``key.path=value`` strings (controller indices), as for ``nrftc run --set``.
         config: the point's experiment config (a dict for :func:`nrftc.config.build_experiment`).
         hash: hash of the resolved config (filled by :func:`resolve_points`).
+        steps: control steps of one controller's run, ``sim.T / sim.control_dt`` (filled by
+            :func:`resolve_points`; what the time estimate scales with).
     """
 
     id: int
@@ -55,6 +57,7 @@ class Point:
     overrides: list[str]
     config: dict = field(default_factory=dict)
     hash: str = ""
+    steps: int = 0
 
 
 @dataclass
@@ -67,6 +70,7 @@ class Prepared:
         selected: the names that run (the subset, or all).
         task_axes: the task axis names of the base robot.
         variant_dir: folder for ``urdf.mass`` copies.
+        base_T: the base experiment's ``sim.T`` (with ``set``) [s].
     """
 
     spec: SweepSpec
@@ -74,6 +78,7 @@ class Prepared:
     selected: list[str]
     task_axes: tuple[str, ...]
     variant_dir: Path
+    base_T: float | None = None
 
 
 def translate_key(key: str, names: Sequence[str], where: str, source: str = "") -> str:
@@ -152,43 +157,87 @@ def prepare(spec: SweepSpec, variant_dir: str | Path) -> Prepared:
                 f"the task has no axis {ax!r}; axes: {', '.join(axes_names)}",
                 spec.source,
             )
+    has_rot = any(a.startswith("r") for a in axes_names)
+    has_lin = any(not a.startswith("r") for a in axes_names)
+    defined = {"orientation_error_max_after": has_rot, "position_error_max_after": has_rot and has_lin}
+    for metric in spec.success:
+        if not defined.get(metric, True):
+            raise SweepError(
+                f"success.{metric}",
+                spec.success[metric],
+                f"nothing can meet it: the task ({', '.join(axes_names)}) has no {metric} (it needs rotational "
+                "and translational axes; use max_abs_after)",
+                spec.source,
+            )
     for i, axis in enumerate(spec.axes):
         translate_key(axis.key, names, f"axes[{i}].key", spec.source)
-    return Prepared(spec, names, selected, axes_names, Path(variant_dir))
+    return Prepared(spec, names, selected, axes_names, Path(variant_dir), float(exp.sim.T))
+
+
+class Combinations(Sequence):
+    """The axis combinations of a sweep as a lazy sequence: ``len()`` and ``[k]`` without a list of them.
+
+    Grid: combination ``k`` is computed from ``k`` (mixed radix, first axis slowest), so a grid of a
+    billion combinations costs nothing to count or to index. Random / latin: ``samples`` draws per
+    axis, made at the first access (``samples x axes`` floats: :func:`memory_estimate` counts them),
+    each axis independently uniform over its values (or its continuous range), or for latin each
+    axis's range cut into ``samples`` strata, each used once, in a random order. Both are
+    reproducible from the sweep seed.
+    """
+
+    def __init__(self, spec: SweepSpec):
+        self.spec = spec
+        self._cols: dict[str, list[Any]] | None = None
+
+    def __len__(self) -> int:
+        return self.spec.n_combinations
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        n = len(self)
+        if k < 0:
+            k += n
+        if not 0 <= k < n:
+            raise IndexError(f"combination {k} of {n}")
+        spec = self.spec
+        if spec.mode == "grid":
+            out: dict[str, Any] = {}
+            for a in reversed(spec.axes):
+                k, i = divmod(k, len(a.values))
+                out[a.column] = a.values[i]
+            return {a.column: out[a.column] for a in spec.axes}
+        cols = self._draws()
+        return {c: cols[c][k] for c in cols}
+
+    def _draws(self) -> dict[str, list[Any]]:
+        if self._cols is not None:
+            return self._cols
+        spec = self.spec
+        n = spec.samples
+        rng = np.random.default_rng([spec.seed, _SALT_RANDOM])
+        cols: dict[str, list[Any]] = {}
+        for a in spec.axes:
+            if spec.mode == "latin":
+                u = (rng.permutation(n) + rng.random(n)) / n
+            else:
+                u = rng.random(n)
+            if a.continuous:
+                if a.log:
+                    lo, hi = math.log10(a.low), math.log10(a.high)
+                    cols[a.column] = [float(10.0 ** (lo + x * (hi - lo))) for x in u]
+                else:
+                    cols[a.column] = [float(a.low + x * (a.high - a.low)) for x in u]
+            else:
+                idx = np.minimum((u * len(a.values)).astype(int), len(a.values) - 1)
+                cols[a.column] = [a.values[int(i)] for i in idx]
+        self._cols = cols
+        return cols
 
 
 def combinations(spec: SweepSpec) -> list[dict[str, Any]]:
-    """The axis combinations: the grid (first axis slowest), or ``samples`` random/latin draws.
-
-    Random: each axis independently, uniform over its values (or its continuous range). Latin
-    hypercube: each axis's range is cut into ``samples`` strata, each used once, in a random order.
-    Both are reproducible from the sweep seed.
-    """
-    if spec.mode == "grid":
-        if not spec.axes:
-            return [{}]
-        return [
-            {a.column: v for a, v in zip(spec.axes, combo)}
-            for combo in itertools.product(*(a.values for a in spec.axes))
-        ]
-    n = spec.samples
-    rng = np.random.default_rng([spec.seed, _SALT_RANDOM])
-    cols: dict[str, list[Any]] = {}
-    for a in spec.axes:
-        if spec.mode == "latin":
-            u = (rng.permutation(n) + rng.random(n)) / n
-        else:
-            u = rng.random(n)
-        if a.continuous:
-            if a.log:
-                lo, hi = math.log10(a.low), math.log10(a.high)
-                cols[a.column] = [float(10.0 ** (lo + x * (hi - lo))) for x in u]
-            else:
-                cols[a.column] = [float(a.low + x * (a.high - a.low)) for x in u]
-        else:
-            idx = np.minimum((u * len(a.values)).astype(int), len(a.values) - 1)
-            cols[a.column] = [a.values[int(i)] for i in idx]
-    return [{c: cols[c][k] for c in cols} for k in range(n)]
+    """Every axis combination as a list (see :class:`Combinations`, the lazy form, for large sweeps)."""
+    return list(Combinations(spec))
 
 
 def _resolve_urdf_file(cfg: dict, base_dir: Path) -> Path:
@@ -199,38 +248,83 @@ def _resolve_urdf_file(cfg: dict, base_dir: Path) -> Path:
     return cand.resolve() if cand.is_file() else resolve_urdf(urdf)[0]
 
 
-def expand(prep: Prepared) -> list[Point]:
-    """Every point of the sweep, with its overrides and config (not yet validated: see :func:`resolve_points`).
+class _PointMaker:
+    """Builds the points of a sweep one at a time (overrides, seed; the URDF copies of ``urdf.mass`` axes)."""
+
+    def __init__(self, prep: Prepared):
+        spec = prep.spec
+        names = prep.controller_names
+        self.prep = prep
+        self.sets = [_translate_override(s, names, "set", spec.source) for s in spec.set]
+        self.keys = {a.column: translate_key(a.key, names, "axes", spec.source) for a in spec.axes}
+        self.combos = Combinations(spec)
+        self.urdf_file: Path | None = None
+        self.variants: dict[str, str] = {}
+
+    def _variant(self, edits: dict[str, Any]) -> str:
+        from ..config import apply_overrides
+
+        spec = self.prep.spec
+        key = repr(sorted(edits.items()))
+        if key in self.variants:
+            return self.variants[key]
+        if self.urdf_file is None:
+            self.urdf_file = _resolve_urdf_file(apply_overrides(spec.base_config, self.sets), spec.base_dir)
+        try:
+            variant = write_variant(self.urdf_file, masses_for(self.urdf_file, edits), self.prep.variant_dir)
+        except ConfigError as err:
+            raise SweepError(err.path, err.value, err.expected, spec.source) from err
+        except (ValueError, TypeError) as err:
+            raise SweepError("urdf.mass", edits, f"expected masses in kg: {err}", spec.source) from err
+        if len(self.variants) > 4096:
+            self.variants.clear()
+        self.variants[key] = str(variant)
+        return self.variants[key]
+
+    def point(self, pid: int) -> Point:
+        spec = self.prep.spec
+        combo, rep = divmod(pid, spec.repeats)
+        values = self.combos[combo]
+        keys = self.keys
+        axis_ov = [format_override(keys[c], v) for c, v in values.items() if not is_urdf_key(keys[c])]
+        edits = {keys[c]: v for c, v in values.items() if is_urdf_key(keys[c])}
+        if edits:
+            axis_ov.append(format_override("robot.urdf", self._variant(edits)))
+        seed = point_seed(spec.seed, combo, rep)
+        return Point(pid, combo, rep, seed, dict(values), [*self.sets, *axis_ov, f"seed={seed}"])
+
+
+def iter_points(prep: Prepared, ids: Iterable[int] | None = None) -> Iterator[Point]:
+    """The points of the sweep one at a time, without a list of them (not yet validated: :func:`resolve_points`).
+
+    Args:
+        prep: the prepared sweep.
+        ids: which points (default: all, in order ``0 .. n_points - 1``).
 
     Raises:
         SweepError: a ``urdf.mass`` value or link that does not fit the base URDF.
     """
-    from ..config import apply_overrides
+    maker = _PointMaker(prep)
+    for pid in range(prep.spec.n_points) if ids is None else ids:
+        yield maker.point(int(pid))
 
-    spec = prep.spec
-    names = prep.controller_names
-    sets = [_translate_override(s, names, "set", spec.source) for s in spec.set]
-    keys = {a.column: translate_key(a.key, names, "axes", spec.source) for a in spec.axes}
-    urdf_file: Path | None = None
-    points: list[Point] = []
-    for combo, values in enumerate(combinations(spec)):
-        axis_ov = [format_override(keys[c], v) for c, v in values.items() if not is_urdf_key(keys[c])]
-        edits = {keys[c]: v for c, v in values.items() if is_urdf_key(keys[c])}
-        if edits:
-            if urdf_file is None:
-                urdf_file = _resolve_urdf_file(apply_overrides(spec.base_config, sets), spec.base_dir)
-            try:
-                variant = write_variant(urdf_file, masses_for(urdf_file, edits), prep.variant_dir)
-            except ConfigError as err:
-                raise SweepError(err.path, err.value, err.expected, spec.source) from err
-            except (ValueError, TypeError) as err:
-                raise SweepError("urdf.mass", edits, f"expected masses in kg: {err}", spec.source) from err
-            axis_ov.append(format_override("robot.urdf", str(variant)))
-        for rep in range(spec.repeats):
-            seed = point_seed(spec.seed, combo, rep)
-            ov = [*sets, *axis_ov, f"seed={seed}"]
-            points.append(Point(len(points), combo, rep, seed, dict(values), ov))
-    return points
+
+def sample_ids(n: int, k: int) -> list[int]:
+    """``min(n, k)`` point ids spread evenly over ``0 .. n-1``, the first and the last included."""
+    if n <= k:
+        return list(range(n))
+    if k <= 1:
+        return [0]
+    return sorted({round(i * (n - 1) / (k - 1)) for i in range(k)})
+
+
+def expand(prep: Prepared) -> list[Point]:
+    """Every point of the sweep as a list (see :func:`iter_points` for a large sweep).
+
+    Raises:
+        SweepError: a ``urdf.mass`` value or link that does not fit the base URDF.
+    """
+    return list(iter_points(prep))
 
 
 def point_config(prep: Prepared, point: Point) -> dict:
@@ -281,7 +375,9 @@ def _reach_key(resolved: dict) -> str:
     )
 
 
-def resolve_points(prep: Prepared, points: Sequence[Point], *, reachability: int = 0, progress=None) -> None:
+def resolve_points(
+    prep: Prepared, points: Sequence[Point], *, reachability: int = 0, progress=None, timing: dict | None = None
+) -> None:
     """Build (validate) every point's experiment and fill its config and hash.
 
     Args:
@@ -290,6 +386,7 @@ def resolve_points(prep: Prepared, points: Sequence[Point], *, reachability: int
         reachability: if > 0, also follow each distinct trajectory with IK at this many samples,
             as ``nrftc check`` does (200 samples; once per distinct arm, task, trajectory, start and T).
         progress: optional callable ``(done, total)``.
+        timing: if given, ``timing["reachability"]`` accumulates the seconds the reachability checks took.
 
     Raises:
         SweepPointError: the first point whose config does not validate (or, with ``reachability``,
@@ -309,10 +406,14 @@ def resolve_points(prep: Prepared, points: Sequence[Point], *, reachability: int
             except ConfigError as err:
                 raise SweepPointError(f"point {p.id} ({shown})", err, spec.source) from err
             p.hash = config_hash(exp.resolved)
+            p.steps = int(exp.sim.n_control)
             if reachability and (key := _reach_key(exp.resolved)) not in reached:
                 from ..checks import reachability_report
 
+                t0 = time.perf_counter()
                 ok, lines = reachability_report(exp, samples=reachability)
+                if timing is not None:
+                    timing["reachability"] = timing.get("reachability", 0.0) + time.perf_counter() - t0
                 if not ok:
                     fault = next((ln for ln in lines if ln.startswith("IK failed")), "IK failed")
                     raise SweepPointError(

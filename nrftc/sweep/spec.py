@@ -26,11 +26,12 @@ Every error is one line naming the sweep file, the key path, the bad value and w
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,7 +52,18 @@ SWEEP_KEYS = (
     "seed",
     "success",
 )
-AXIS_KEYS = ("key", "name", "values", "linspace", "logspace", "range", "uniform", "loguniform")
+AXIS_KEYS = ("key", "name", "unit", "values", "linspace", "logspace", "range", "uniform", "loguniform")
+#: units of the axis keys the figures know (an axis's ``unit:`` overrides; ``urdf.mass.LINK`` as ``urdf.mass``)
+AXIS_UNITS = {
+    "urdf.mass": "kg",
+    "robot.model_error.mass_scale": "1",
+    "robot.model_error.payload_mass": "kg",
+    "human_force.amplitude": "N",
+    "sim.T": "s",
+    "sim.dt": "s",
+    "sim.control_dt": "s",
+    "seed": "1",
+}
 DISCRETE_FORMS = ("values", "linspace", "logspace", "range")
 CONTINUOUS_FORMS = ("uniform", "loguniform")
 MODES = ("grid", "random", "latin")
@@ -80,6 +92,64 @@ SCALAR_METRICS = (
     "position_error_max_after",
     "max_abs_tau",
 )
+
+#: each metric's unit: a per-axis metric's ``(translational axis, rotational axis)`` units, a scalar's one unit;
+#: "1" is dimensionless by declaration (a fraction, a count of steps)
+METRIC_UNITS: dict[str, tuple[str, str] | str] = {
+    "rms": ("m", "rad"),
+    "mean_abs": ("m", "rad"),
+    "rms_after": ("m", "rad"),
+    "max_abs_after": ("m", "rad"),
+    "settling_time": ("s", "s"),
+    "chattering_tv": ("N/s", "N m/s"),
+    "chattering_hf": ("1", "1"),
+    "duration": "s",
+    "effort.rms": "N m",
+    "torque_saturated_steps": "1",
+    "regularized_steps": "1",
+    "sigma_min": "J's units",
+    "joint_limit_violations": "1",
+    "orientation_error_max_after": "rad",
+    "position_error_max_after": "m",
+}
+#: metrics that count steps (an upper bound of 0 is meaningful: "never")
+COUNT_METRICS = ("torque_saturated_steps", "regularized_steps", "joint_limit_violations")
+#: metrics that are fractions, in [0, 1]
+FRACTION_METRICS = ("chattering_hf",)
+#: the human-readable name of each metric (figure labels)
+METRIC_LABELS = {
+    "rms": "RMS e",
+    "mean_abs": "mean |e|",
+    "rms_after": "RMS e after",
+    "max_abs_after": "max |e| after",
+    "settling_time": "settling time",
+    "chattering_tv": "chattering TV of Fx",
+    "chattering_hf": "HF fraction of Fx",
+    "duration": "run duration",
+    "effort.rms": "RMS torque",
+    "torque_saturated_steps": "saturated steps",
+    "regularized_steps": "regularized steps",
+    "sigma_min": "min singular value of J",
+    "joint_limit_violations": "steps over joint limits",
+    "orientation_error_max_after": "max orientation error after",
+    "position_error_max_after": "max position error after",
+}
+
+
+def metric_unit(metric: str, task_axes: Sequence[str]) -> str:
+    """The unit of a metric column or of a per-axis metric's worst axis (``max_abs_after`` over ``task_axes``).
+
+    A rotational task axis is named ``r...``; a worst axis over translational and rotational axes
+    mixes m and rad (``m or rad``). ``"1"``: dimensionless by declaration.
+    """
+    base, _, ax = metric.partition(".")
+    unit = METRIC_UNITS.get(metric, METRIC_UNITS.get(base, ""))
+    if not isinstance(unit, tuple):
+        return unit
+    if ax:
+        return unit[1] if ax.startswith("r") else unit[0]
+    kinds = {unit[1] if a.startswith("r") else unit[0] for a in task_axes} or {unit[0]}
+    return " or ".join(sorted(kinds, key=lambda u: u != unit[0]))
 
 
 class SweepError(ConfigError):
@@ -126,6 +196,9 @@ class Axis:
             continuous axis.
         low, high: bounds of a continuous axis (``uniform``/``loguniform``).
         log: a continuous axis sampled uniformly in log10.
+        unit: the axis's unit (the axis's ``unit:``, else from :data:`AXIS_UNITS`; "" unknown, "1" dimensionless).
+        scale: ``log`` for values spaced evenly in log10 (``logspace``, ``loguniform``, or ``values`` in a
+            geometric progression), else ``linear``: how figures draw the axis.
     """
 
     key: str
@@ -134,6 +207,8 @@ class Axis:
     low: float = 0.0
     high: float = 0.0
     log: bool = False
+    unit: str = ""
+    scale: str = "linear"
 
     @property
     def continuous(self) -> bool:
@@ -268,6 +343,22 @@ def _axis_values(spec: dict, path: str, source: str, mode: str) -> tuple[tuple[A
     return tuple(float(v) for v in grid), 0.0, 0.0, False
 
 
+def _geometric(values: tuple[Any, ...]) -> bool:
+    """True for 3 or more positive numbers closer to a geometric than to an arithmetic progression."""
+    nums = sorted(float(v) for v in values if isinstance(v, (int, float)) and not isinstance(v, bool))
+    if len(nums) < 3 or len(nums) != len(values) or nums[0] <= 0:
+        return False
+    pairs = list(itertools.pairwise(nums))
+    lin = [b - a for a, b in pairs]
+    logs = [math.log(b / a) for a, b in pairs]
+
+    def spread(xs: list[float]) -> float:
+        m = sum(xs) / len(xs)
+        return (max(xs) - min(xs)) / m if m > 0 else math.inf
+
+    return spread(logs) < spread(lin)
+
+
 def format_override(key: str, value: Any) -> str:
     """``key=value`` with the value written so that the YAML resolver reads it back exactly (floats by repr)."""
     return f"{key}={json.dumps(value)}"
@@ -302,6 +393,43 @@ def _parse_success(value: Any, source: str) -> dict[str, dict[str, float]]:
             out[str(k)] = {b: _num(x, f"{p}.{b}", source) for b, x in v.items()}
         else:
             out[str(k)] = {"max": _num(v, p, source)}
+        _check_reachable(str(k), out[str(k)], v, p, source)
+    return out
+
+
+def _check_reachable(metric: str, bounds: dict[str, float], raw: Any, path: str, source: str) -> None:
+    """Refuse a threshold that no run can meet: every metric is >= 0, a fraction <= 1, min above max."""
+    base = metric.split(".")[0] if metric not in SCALAR_METRICS else metric
+    unit = METRIC_UNITS.get(metric) or METRIC_UNITS.get(base, "")
+    shown = f" [{unit[0] if isinstance(unit, tuple) else unit}]" if unit and unit != ("1", "1") and unit != "1" else ""
+    hi, lo = bounds.get("max"), bounds.get("min")
+    if hi is not None and hi < 0:
+        raise _err(
+            path, raw, f"nothing can meet it: {metric} is >= 0{shown}, so `<= {hi:g}` fails at every point", source
+        )
+    if lo is not None and base in FRACTION_METRICS and lo > 1:
+        raise _err(path, raw, f"nothing can meet it: {metric} is a fraction in [0, 1], so `>= {lo:g}` fails", source)
+    if hi is not None and lo is not None and lo > hi:
+        raise _err(path, raw, f"nothing can meet it: min {lo:g} is above max {hi:g}", source)
+
+
+def success_warnings(spec: SweepSpec, prep: Any) -> list[str]:
+    """One-line warnings on thresholds that hardly any run can meet (given before any work).
+
+    ``metric: 0`` on a measured error or time (only an exact zero meets it; a count of steps may
+    well be 0); ``duration: {min: x}`` beyond the base's ``sim.T`` (a run lasts at most T).
+    """
+    out: list[str] = []
+    where = f"{spec.source}: " if spec.source else ""
+    for metric, bounds in spec.success.items():
+        base = metric.split(".")[0] if metric not in SCALAR_METRICS else metric
+        if bounds.get("max") == 0 and base not in COUNT_METRICS:
+            out.append(
+                f"warning: {where}success.{metric}: <= 0 is met only by an exact zero; almost every point will fail"
+            )
+        T = getattr(prep, "base_T", None)
+        if metric == "duration" and T is not None and bounds.get("min", -1.0) > T:
+            out.append(f"warning: {where}success.duration: >= {bounds['min']:g} s is longer than sim.T = {T:g} s")
     return out
 
 
@@ -395,7 +523,13 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
             raise _err(f"{p}.key", key, f"two axes with the same column {column!r}: give one a name:", source)
         columns.append(column)
         values, lo, hi, log = _axis_values(dict(ax), p, source, mode)
-        axes.append(Axis(key=key.strip(), column=column, values=values, low=lo, high=hi, log=log))
+        unit = ax.get("unit")
+        if unit is not None and not isinstance(unit, str):
+            raise _err(f"{p}.unit", unit, 'expected a unit as text, e.g. kg, N, m/s^3 ("1": dimensionless)', source)
+        k = key.strip()
+        unit = unit if unit is not None else AXIS_UNITS.get("urdf.mass" if k.startswith("urdf.mass") else k, "")
+        scale = "log" if ("logspace" in ax or log or ("values" in ax and _geometric(values))) else "linear"
+        axes.append(Axis(key=k, column=column, values=values, low=lo, high=hi, log=log, unit=unit, scale=scale))
     ctrls = data.get("controllers")
     if ctrls is not None and (not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls)):
         raise _err("controllers", ctrls, "expected a non-empty list of controller names", source)
@@ -449,6 +583,8 @@ def check_point_limit(spec: SweepSpec, yes: bool) -> None:
 
 
 __all__ = [
+    "METRIC_LABELS",
+    "METRIC_UNITS",
     "MODES",
     "PER_AXIS_METRICS",
     "POINT_LIMIT",
@@ -461,5 +597,7 @@ __all__ = [
     "TooManyPoints",
     "check_point_limit",
     "load_sweep",
+    "metric_unit",
     "parse_sweep",
+    "success_warnings",
 ]
