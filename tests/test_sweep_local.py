@@ -20,6 +20,7 @@ import yaml
 
 from nrftc.cli import main
 from nrftc.experiment import run_experiment
+from nrftc.manifest import FORMAT, read_manifest
 from nrftc.sweep import SweepDirExists, run_sweep
 from nrftc.sweep.results import load_results
 from nrftc.sweep.worker import flatten_metrics
@@ -34,7 +35,7 @@ TINY = {
     "controllers": ["NRFTC", "LSMC"],
     "axes": [
         {"key": "robot.model_error.mass_scale", "name": "mass_scale", "values": [0.5, 1.0]},
-        {"key": "controllers[NRFTC].params.k2", "name": "k2", "values": [5.0, 11.0]},
+        {"key": "controllers[NRFTC].params.k2", "name": "k2", "values": [5.0, 11.0], "unit": "m/s^3"},
     ],
     "success": {"max_abs_after": 0.05},
 }
@@ -80,8 +81,18 @@ def test_table_has_one_row_per_point_and_controller(tiny_run):
         assert col in r
     assert {r["status"] for r in rows} == {"ok"}
     assert meta["controllers"] == ["LSMC", "NRFTC"] and [a["column"] for a in meta["axes"]] == ["mass_scale", "k2"]
-    man = json.loads((out / "run.json").read_text())
+    man = read_manifest(out)
+    assert man is not None and man["format"] == FORMAT and man["kind"] == "sweep"
     assert man["status"] == "complete" and man["points"] == 4 and man["done"] == 4
+    assert man["controllers"] == {
+        "LSMC": {"ok": 4, "failed": 0, "diverged": 0},
+        "NRFTC": {"ok": 4, "failed": 0, "diverged": 0},
+    }
+    assert man["finished"] and man["config_sha256"] and man["message"] == ""
+    for name in ("sweep.yaml", "results.parquet", "report.md"):  # every file listed, as `nrftc run` lists them
+        assert name in man["files"]
+    assert any(f.startswith("figures/map_") for f in man["files"])
+    assert not list(out.glob(".run.json*"))  # the reserve released
     assert (out / "sweep.yaml").is_file() and (out / "report.md").is_file()
     assert list((out / "figures").glob("map_*.png"))
     assert not (out / "shards").exists()
@@ -164,12 +175,14 @@ def proc_guard():
         p.wait(timeout=30)
 
 
-def test_ctrl_c_keeps_finished_points_and_resume_completes(tmp_path, proc_guard):
+@pytest.mark.parametrize(("sig", "code", "name"), [(signal.SIGINT, 130, "SIGINT"), (signal.SIGTERM, 143, "SIGTERM")])
+def test_ctrl_c_keeps_finished_points_and_resume_completes(tmp_path, proc_guard, sig, code, name):
+    """SIGINT exits 130, SIGTERM 143 (as `nrftc run`), the manifest says interrupted, finished points are kept."""
     data = {
         **TINY,
         "controllers": ["NRFTC"],
         "set": {"sim.T": 1.0, "output.transient": 0.5},
-        "axes": [{"key": "controllers[NRFTC].params.k2", "name": "k2", "linspace": [5.0, 16.0, 8]}],
+        "axes": [{"key": "controllers[NRFTC].params.k2", "name": "k2", "linspace": [5.0, 16.0, 8], "unit": "m/s^3"}],
     }
     f = _write(tmp_path / "s.yaml", data)
     out = tmp_path / "out"
@@ -186,11 +199,12 @@ def test_ctrl_c_keeps_finished_points_and_resume_completes(tmp_path, proc_guard)
     while time.monotonic() < deadline and p.poll() is None and not list((out / "shards").glob("part-*.parquet")):
         time.sleep(0.02)
     assert p.poll() is None, p.communicate()
-    p.send_signal(signal.SIGINT)
+    p.send_signal(sig)
     _, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err
-    man = json.loads((out / "run.json").read_text())
-    assert man["status"] == "interrupted"
+    assert p.returncode == code, err
+    assert f"interrupted ({name})" in err and len(err.strip().splitlines()) == 1, err
+    man = read_manifest(out)  # the manifest of nrftc.manifest, as `nrftc run` writes it
+    assert man is not None and man["status"] == "interrupted" and man["message"] == f"stopped by {name}"
     kept, _ = load_results(out)
     assert 0 < len(kept) < 8
     done = run_sweep(f, out, workers=1, progress=False, resume=True)

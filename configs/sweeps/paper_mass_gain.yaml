@@ -8,7 +8,7 @@ set: {sim.T: 6.0}                    # the human force starts at t = 4 s; 2 s of
 controllers: [NRFTC]
 axes:
   - {key: urdf.mass, name: link_mass, values: [1.0, 2.0, 3.0, 5.0, 7.0, 10.0]}   # [kg], every link
-  - {key: "controllers[NRFTC].params.k2", name: k2, values: [3.0, 5.0, 11.0, 20.0, 40.0, 80.0, 160.0, 320.0]}
+  - {key: "controllers[NRFTC].params.k2", name: k2, unit: "m/s^3", values: [3.0, 5.0, 11.0, 20.0, 40.0, 80.0, 160.0, 320.0]}
 mode: grid
 repeats: 1
 seed: 0

@@ -288,6 +288,9 @@ def run_sweep(
     out = Path(out_dir) if out_dir is not None else Path("runs") / "sweeps" / spec.name
     # a scheduler is connected first (fail fast, before any work); a local cluster starts in the background
     # while the points are validated (its workers import nrftc meanwhile)
+    existed = dry_run or out.exists()
+    if not dry_run:  # an unwritable folder is found before any worker starts
+        _prepare_dir(out, resume, force)
     remote = None if dry_run else Starter(scheduler, workers)
     try:
         args = (workers, scheduler, resume, dry_run, force, progress, report, batch_seconds, say)
@@ -295,10 +298,13 @@ def run_sweep(
     except BaseException:
         if remote is not None:
             remote.discard()
+        if not existed:  # refused before any work (a bad point, too little memory): leave no empty folder
+            with contextlib.suppress(OSError):
+                out.rmdir()
         raise
 
 
-def _check_memory(spec: SweepSpec, prep: Prepared, dry_run: bool, say) -> tuple[int, list[str]]:
+def _check_memory(spec: SweepSpec, prep: Prepared, dry_run: bool) -> tuple[int, list[str]]:
     """The memory estimate [bytes], checked: refused in a run, a warning in a dry run.
 
     Raises:
@@ -312,24 +318,14 @@ def _check_memory(spec: SweepSpec, prep: Prepared, dry_run: bool, say) -> tuple[
         raise SweepError("axes", f"{spec.n_points} points", why, spec.source)
     if why:
         warnings.append(f"warning: {why}: the run would be refused")
-    for w in warnings:
-        say(w)
     return need.total, warnings
 
 
-def _open_dir(out: Path, resume: bool, force: bool, table_bytes: int) -> None:
-    """Create the folder and check its free disk for the table and the figures (exit code 2 on failure)."""
+def _check_disk(out: Path, table_bytes: int) -> None:
+    """Check the folder's free disk for the table and the figures (exit code 2 on failure)."""
     from ..experiment import check_output_space
 
-    existed = out.exists()
-    _prepare_dir(out, resume, force)
-    try:
-        check_output_space(out, table_bytes + (9 << 20))
-    except OutputError:
-        if not existed:
-            with contextlib.suppress(OSError):
-                out.rmdir()
-        raise
+    check_output_space(out, table_bytes + (9 << 20))
 
 
 def _run(spec, out, remote, workers, scheduler, resume, dry_run, force, progress, report, batch_seconds, say):
@@ -340,17 +336,16 @@ def _run(spec, out, remote, workers, scheduler, resume, dry_run, force, progress
     variant_dir = Path(tmp_variants) if tmp_variants else out / "urdf"
     try:
         prep = prepare(spec, variant_dir)
-        warnings = success_warnings(spec, prep)
-        for line in warnings:
-            say(line)
-        memory, more = _check_memory(spec, prep, dry_run, say)
-        warnings += more
+        memory, more = _check_memory(spec, prep, dry_run)
+        warnings = success_warnings(spec, prep) + more
         if not dry_run:
-            _open_dir(out, resume, force, memory // 3)
+            _check_disk(out, memory // 3)
         n = spec.n_points
         points: list[Point] | None = expand(prep) if n <= POINT_LIMIT else None
         checked = points if points is not None else list(iter_points(prep, sample_ids(n, VALIDATE_SAMPLE)))
         resolve_points(prep, checked, reachability=200 if dry_run else 0, timing=timing)
+        for line in warnings:  # once the points are valid: a bad sweep gives its one error line alone
+            say(line)
         done = res.done_hashes(out) if resume and not dry_run else set()
         steps = sum(p.steps for p in checked) / max(1, len(checked))
         todo = None if points is None else [p for p in points if p.hash not in done]
@@ -456,7 +451,7 @@ def _execute(prep, result, todo, done, steps, out, workers, scheduler, remote, p
                 raise Terminated(signum, signal.Signals(signum).name)
 
             old_term = signal.signal(signal.SIGTERM, _on_term)
-        if n_todo:
+        if n_todo or todo is None:  # a streamed sweep learns what is done as it builds each batch
             client = remote.get()[0]
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
             cal = calibrate(prep, result.points[0])  # on an idle machine: the workers wait for their first task

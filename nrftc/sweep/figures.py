@@ -23,7 +23,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .spec import AXIS_UNITS, METRIC_LABELS, PER_AXIS_METRICS, _geometric, metric_unit
+from .spec import PER_AXIS_METRICS
+from .units import AXIS_UNITS, METRIC_LABELS, geometric, metric_unit
 
 
 def plt_agg():
@@ -83,7 +84,7 @@ def axis_is_log(axis: dict[str, Any], values: Sequence[Any]) -> bool:
     """Whether to draw the axis on a log scale: its values are log-spaced (metadata, or a geometric list)."""
     if "scale" in axis:
         return axis["scale"] == "log"
-    return bool(axis.get("log")) or _geometric(tuple(values))
+    return bool(axis.get("log")) or geometric(tuple(values))
 
 
 def upper_limit(success: dict[str, Any], metric: str) -> float | None:

@@ -8,7 +8,7 @@ A sweep file (YAML, the same safe loader as experiment configs)::
     controllers: [NRFTC, LSMC]          # optional subset, by name
     axes:                               # each axis: a key path and its values
       - {key: robot.model_error.mass_scale, values: [0.5, 1.0, 2.0]}
-      - {key: "controllers[NRFTC].params.k2", logspace: [0, 2, 9]}
+      - {key: "controllers[NRFTC].params.k2", logspace: [0, 2, 9], unit: "m/s^3"}
     mode: grid                          # grid | random | latin (with `samples:`)
     samples: 32                         # random / latin only
     repeats: 1                          # Monte Carlo repeats; per-point seeds derived from `seed:`
@@ -20,23 +20,29 @@ Axis values: ``values: [...]``, ``linspace: [a, b, n]``, ``logspace: [a, b, n]``
 ``uniform: [lo, hi]`` and ``loguniform: [lo, hi]``. A key path is any config key path (as for
 ``nrftc run --set``), with controllers addressed by index or by name (``controllers[NRFTC]``),
 or the sweep-only ``urdf.mass`` / ``urdf.mass.LINK`` (see :mod:`nrftc.sweep.urdf_variants`).
+An axis's ``unit:`` labels it in the figures (known keys have one: :data:`~nrftc.sweep.units.AXIS_UNITS`;
+an axis without one is a warning before the run).
+
+A success threshold that no run can meet (an upper bound below 0: every metric is >= 0; a fraction
+above 1; min above max; a metric the task does not have) is an error; ``metric: 0`` on a measured
+error is a warning (only an exact zero meets it).
 
 Every error is one line naming the sweep file, the key path, the bad value and what is valid.
 """
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, NrftcError, closest
+from .units import AXIS_UNITS, COUNT_METRICS, FRACTION_METRICS, METRIC_LABELS, METRIC_UNITS, geometric, metric_unit
 
 SWEEP_KEYS = (
     "name",
@@ -53,17 +59,6 @@ SWEEP_KEYS = (
     "success",
 )
 AXIS_KEYS = ("key", "name", "unit", "values", "linspace", "logspace", "range", "uniform", "loguniform")
-#: units of the axis keys the figures know (an axis's ``unit:`` overrides; ``urdf.mass.LINK`` as ``urdf.mass``)
-AXIS_UNITS = {
-    "urdf.mass": "kg",
-    "robot.model_error.mass_scale": "1",
-    "robot.model_error.payload_mass": "kg",
-    "human_force.amplitude": "N",
-    "sim.T": "s",
-    "sim.dt": "s",
-    "sim.control_dt": "s",
-    "seed": "1",
-}
 DISCRETE_FORMS = ("values", "linspace", "logspace", "range")
 CONTINUOUS_FORMS = ("uniform", "loguniform")
 MODES = ("grid", "random", "latin")
@@ -92,64 +87,6 @@ SCALAR_METRICS = (
     "position_error_max_after",
     "max_abs_tau",
 )
-
-#: each metric's unit: a per-axis metric's ``(translational axis, rotational axis)`` units, a scalar's one unit;
-#: "1" is dimensionless by declaration (a fraction, a count of steps)
-METRIC_UNITS: dict[str, tuple[str, str] | str] = {
-    "rms": ("m", "rad"),
-    "mean_abs": ("m", "rad"),
-    "rms_after": ("m", "rad"),
-    "max_abs_after": ("m", "rad"),
-    "settling_time": ("s", "s"),
-    "chattering_tv": ("N/s", "N m/s"),
-    "chattering_hf": ("1", "1"),
-    "duration": "s",
-    "effort.rms": "N m",
-    "torque_saturated_steps": "1",
-    "regularized_steps": "1",
-    "sigma_min": "J's units",
-    "joint_limit_violations": "1",
-    "orientation_error_max_after": "rad",
-    "position_error_max_after": "m",
-}
-#: metrics that count steps (an upper bound of 0 is meaningful: "never")
-COUNT_METRICS = ("torque_saturated_steps", "regularized_steps", "joint_limit_violations")
-#: metrics that are fractions, in [0, 1]
-FRACTION_METRICS = ("chattering_hf",)
-#: the human-readable name of each metric (figure labels)
-METRIC_LABELS = {
-    "rms": "RMS e",
-    "mean_abs": "mean |e|",
-    "rms_after": "RMS e after",
-    "max_abs_after": "max |e| after",
-    "settling_time": "settling time",
-    "chattering_tv": "chattering TV of Fx",
-    "chattering_hf": "HF fraction of Fx",
-    "duration": "run duration",
-    "effort.rms": "RMS torque",
-    "torque_saturated_steps": "saturated steps",
-    "regularized_steps": "regularized steps",
-    "sigma_min": "min singular value of J",
-    "joint_limit_violations": "steps over joint limits",
-    "orientation_error_max_after": "max orientation error after",
-    "position_error_max_after": "max position error after",
-}
-
-
-def metric_unit(metric: str, task_axes: Sequence[str]) -> str:
-    """The unit of a metric column or of a per-axis metric's worst axis (``max_abs_after`` over ``task_axes``).
-
-    A rotational task axis is named ``r...``; a worst axis over translational and rotational axes
-    mixes m and rad (``m or rad``). ``"1"``: dimensionless by declaration.
-    """
-    base, _, ax = metric.partition(".")
-    unit = METRIC_UNITS.get(metric, METRIC_UNITS.get(base, ""))
-    if not isinstance(unit, tuple):
-        return unit
-    if ax:
-        return unit[1] if ax.startswith("r") else unit[0]
-    kinds = {unit[1] if a.startswith("r") else unit[0] for a in task_axes} or {unit[0]}
-    return " or ".join(sorted(kinds, key=lambda u: u != unit[0]))
 
 
 class SweepError(ConfigError):
@@ -343,22 +280,6 @@ def _axis_values(spec: dict, path: str, source: str, mode: str) -> tuple[tuple[A
     return tuple(float(v) for v in grid), 0.0, 0.0, False
 
 
-def _geometric(values: tuple[Any, ...]) -> bool:
-    """True for 3 or more positive numbers closer to a geometric than to an arithmetic progression."""
-    nums = sorted(float(v) for v in values if isinstance(v, (int, float)) and not isinstance(v, bool))
-    if len(nums) < 3 or len(nums) != len(values) or nums[0] <= 0:
-        return False
-    pairs = list(itertools.pairwise(nums))
-    lin = [b - a for a, b in pairs]
-    logs = [math.log(b / a) for a, b in pairs]
-
-    def spread(xs: list[float]) -> float:
-        m = sum(xs) / len(xs)
-        return (max(xs) - min(xs)) / m if m > 0 else math.inf
-
-    return spread(logs) < spread(lin)
-
-
 def format_override(key: str, value: Any) -> str:
     """``key=value`` with the value written so that the YAML resolver reads it back exactly (floats by repr)."""
     return f"{key}={json.dumps(value)}"
@@ -414,7 +335,7 @@ def _check_reachable(metric: str, bounds: dict[str, float], raw: Any, path: str,
 
 
 def success_warnings(spec: SweepSpec, prep: Any) -> list[str]:
-    """One-line warnings on thresholds that hardly any run can meet (given before any work).
+    """One-line warnings given before any work: thresholds hardly any run can meet, axes without a unit.
 
     ``metric: 0`` on a measured error or time (only an exact zero meets it; a count of steps may
     well be 0); ``duration: {min: x}`` beyond the base's ``sim.T`` (a run lasts at most T).
@@ -430,6 +351,12 @@ def success_warnings(spec: SweepSpec, prep: Any) -> list[str]:
         T = getattr(prep, "base_T", None)
         if metric == "duration" and T is not None and bounds.get("min", -1.0) > T:
             out.append(f"warning: {where}success.duration: >= {bounds['min']:g} s is longer than sim.T = {T:g} s")
+    for i, a in enumerate(spec.axes):
+        if not a.unit:
+            out.append(
+                f'warning: {where}axes[{i}].unit: no unit known for {a.key}; give one ("1" if dimensionless) '
+                "so that the figures label it"
+            )
     return out
 
 
@@ -528,7 +455,7 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
             raise _err(f"{p}.unit", unit, 'expected a unit as text, e.g. kg, N, m/s^3 ("1": dimensionless)', source)
         k = key.strip()
         unit = unit if unit is not None else AXIS_UNITS.get("urdf.mass" if k.startswith("urdf.mass") else k, "")
-        scale = "log" if ("logspace" in ax or log or ("values" in ax and _geometric(values))) else "linear"
+        scale = "log" if ("logspace" in ax or log or ("values" in ax and geometric(values))) else "linear"
         axes.append(Axis(key=k, column=column, values=values, low=lo, high=hi, log=log, unit=unit, scale=scale))
     ctrls = data.get("controllers")
     if ctrls is not None and (not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls)):
