@@ -344,6 +344,7 @@ def _cmd_sweep(args) -> int:
         raise _BadArgs("give a SWEEP file (e.g. configs/sweeps/paper_mass_gain.yaml) or --report DIR")
     if args.workers is not None and args.workers < 1:
         raise _BadArgs(f"--workers {args.workers}: expected at least 1")
+
     def echo(msg: str) -> None:  # warnings on stderr (even with --quiet), progress on stdout
         if msg.startswith("warning"):
             print(f"nrftc: {msg}", file=sys.stderr, flush=True)
