@@ -58,12 +58,15 @@ class Calibration:
         fixed: per selected controller, the fixed cost of its run [s] (setup, metrics' constant part).
         step: per selected controller, the cost of one control step [s] (the plant's substeps included).
         took: the calibration's own wall time [s] (a run in a new process pays it again).
+        share: the share of a core this process got while calibrating (its CPU time over its wall
+            time, at most 1): less when other processes keep the cores busy.
     """
 
     build: float
     fixed: tuple[float, ...]
     step: tuple[float, ...]
     took: float = 0.0
+    share: float = 1.0
 
     def point_seconds(self, steps: float) -> float:
         """Cost [s] on one core of one point of ``steps`` control steps (every controller)."""
@@ -130,15 +133,17 @@ class Estimate:
         return f", each on about {self.speed:.2g} of a core: load {self.load:.1f} on {self.cores} cores"
 
 
-def core_share(parallel: int, cores: int, load: float | None) -> float:
+def core_share(parallel: int, cores: int, load: float | None, measured: float = 1.0) -> float:
     """The share of a core each of ``parallel`` busy workers gets beside the machine's other load.
 
-    ``load`` is the 1-minute load average, which counts this process (busy while it estimates):
-    the other runnable processes are ``load - 1``, and ``parallel`` more share the ``cores``.
+    The other runnable processes are counted two ways and the larger count is taken: ``load - 1``
+    (the 1-minute load average counts this process, busy while it estimates) and, from the share
+    ``measured`` that this process alone got while calibrating, ``cores / measured - 1``. The
+    ``parallel`` workers then share the ``cores`` with them.
     """
-    if load is None:
-        return 1.0
-    others = max(0.0, load - 1.0)
+    others = max(0.0, load - 1.0) if load is not None else 0.0
+    if 0.0 < measured < 0.98:
+        others = max(others, cores / measured - 1.0)
     return min(1.0, cores / (others + parallel))
 
 
@@ -212,7 +217,7 @@ def calibrate(prep: Prepared, point: Point) -> Calibration:
     if hit is not None:
         return hit
     warm()
-    t_start = time.perf_counter()
+    t_start, cpu_start = time.perf_counter(), time.process_time()
     cfg = json.loads(json.dumps(point.config))
     with robot_cache():
         from ..config import build_experiment
@@ -236,7 +241,9 @@ def calibrate(prep: Prepared, point: Point) -> Calibration:
     else:  # a point shorter than the first probe: its cost is measured whole
         step = tuple(r / n1 for r in probes[n1])
         fixed = tuple(0.0 for _ in probes[n1])
-    cal = Calibration(build, fixed, step, time.perf_counter() - t_start)
+    took = time.perf_counter() - t_start
+    share = min(1.0, (time.process_time() - cpu_start) / took) if took > 0 else 1.0
+    cal = Calibration(build, fixed, step, took, share)
     _CALIBRATIONS[key] = cal
     return cal
 
@@ -301,7 +308,7 @@ def estimate(
     cores = os.cpu_count() or 1
     load = load_average()
     parallel = max(1, min(workers, cores, max(points, 1)))
-    speed = core_share(parallel, cores, load)
+    speed = core_share(parallel, cores, load, cal.share)
     return Estimate(points, cal.point_seconds(steps), workers, cores, before, finish, True, speed, load)
 
 

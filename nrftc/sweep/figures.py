@@ -233,8 +233,8 @@ def two_axes(rows, axes, ctrls, metric, task_axes, success, fig_dir: Path) -> li
             if cmap != "RdYlGn" and limit is not None and limit > 0 and np.isfinite(np.nanmax(err)):
                 lo, hi = np.nanmin(err), np.nanmax(err)
                 if lo <= math.log10(limit) <= hi:
-                    bar.ax.axhline(math.log10(limit), color="w", lw=2)
-                    bar.ax.axhline(math.log10(limit), color="k", lw=1, ls="--")
+                    bar.ax.axhline(math.log10(limit), color="r", lw=3)
+                    ax.set_title(f"{title}; red on the bar: the success limit", fontsize=10)
             if segs:
                 ax.add_collection(LineCollection(segs, colors="k", linewidths=2.5))
             ax.set_xticks(range(len(xs)), [_fmt(x) for x in xs], rotation=45)
@@ -243,7 +243,8 @@ def two_axes(rows, axes, ctrls, metric, task_axes, success, fig_dir: Path) -> li
             ax.set_ylim(-0.5, len(ys) - 0.5)
             ax.set_xlabel(axis_label(axes[0]))
             ax.set_ylabel(axis_label(axes[1]))
-            ax.set_title(title)
+            if not ax.get_title():
+                ax.set_title(title)
         crit = (
             f"; works: {METRIC_LABELS.get(metric, metric)} <= {limit:g} {metric_unit(metric, task_axes)}"
             if limit

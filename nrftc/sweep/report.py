@@ -15,9 +15,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from .._io import atomic_write_text
+from .._io import atomic_write_text, md_text
 from .figures import _fmt, _median, metric_label, metric_value, one_axis, scatter, two_axes
 from .results import RESULTS, load_results
+from .units import metric_unit
 
 __all__ = ["metric_value", "render_report", "scorecard"]
 
@@ -33,7 +34,7 @@ def scorecard(rows: list[dict[str, Any]], meta: dict[str, Any]) -> list[str]:
     ctrls = meta.get("controllers") or sorted({r["controller"] for r in rows})
     task_axes = meta.get("task_axes") or []
     metric = _error_metric(meta, list(rows[0]) if rows else [])
-    median = f"median {metric_label(metric, task_axes)}"
+    median = md_text(f"median {metric_label(metric, task_axes)}")
     lines = [
         f"| controller | runs | works | score (success rate) | ok | failed | diverged | {median} |",
         "|---|---|---|---|---|---|---|---|",
@@ -121,7 +122,10 @@ def render_report(out_dir: str | os.PathLike) -> Path:
         else:
             figs = scatter(rows, axes, ctrls, metric, task_axes, success, fig_dir)
     succ = meta.get("success") or {}
-    crit = ", ".join(f"{k} {'<=' if 'max' in b else '>='} {b.get('max', b.get('min'))}" for k, b in succ.items())
+    crit = ", ".join(
+        f"{k} {'<=' if 'max' in b else '>='} {b.get('max', b.get('min'))} {metric_unit(k, task_axes)}".rstrip()
+        for k, b in succ.items()
+    )
     points = len({r["config_hash"] for r in rows})
     lines = [
         f"# Sweep {meta.get('name', d.name)}",
