@@ -5,7 +5,9 @@ run by ``nrftc sweep FILE --out DIR``, both as a user types them (their own proc
 promise tested is the one ``docs/sweeps.md`` makes: the dry run's estimate and the run's own
 (printed before its first point) are each within a factor 2 of the run's wall time, and they are
 stated the same way. The run times are those of the machine at the time (its other load is part
-of the estimate: :func:`nrftc.sweep.estimate.core_share`).
+of the estimate: :func:`nrftc.sweep.estimate.core_share`); a run during which that load changed by more
+than half (the 1-minute load average, before the dry run and after the run) is skipped with the two
+figures: no estimate made before can foresee it.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ def test_shipped_sweeps_are_there():
 @pytest.mark.slow
 @pytest.mark.parametrize("sweep", SHIPPED, ids=lambda p: p.stem)
 def test_estimate_is_within_a_factor_2_of_the_wall_time(sweep, tmp_path):
+    load_before = os.getloadavg()[0]
     dry, _ = _nrftc("sweep", str(sweep), "--dry-run", cwd=tmp_path)
     assert dry.returncode == 0, dry.stderr
     run, wall = _nrftc("sweep", str(sweep), "--out", str(tmp_path / "out"), cwd=tmp_path)
@@ -55,5 +58,9 @@ def test_estimate_is_within_a_factor_2_of_the_wall_time(sweep, tmp_path):
     # the same statement: one line of the same form, the same arithmetic, from both
     line = next(ln for ln in run.stdout.splitlines() if "estimated" in ln)
     assert line.split("; ", 1)[1].startswith("estimated ") and " points x " in line and " on one core " in line
+    load_after = os.getloadavg()[0]
+    lo, hi = sorted((load_before, load_after))
+    if hi > 2.0 and hi > 1.5 * max(lo, 1.0):  # the estimate is for the machine's load at its time
+        pytest.skip(f"the machine's other load changed from {load_before:.1f} to {load_after:.1f} during the run")
     for est in (before, during):
         assert wall / FACTOR <= est <= wall * FACTOR, (sweep.stem, est, wall, dry.stdout, run.stdout)

@@ -24,24 +24,17 @@ from nrftc.sweep.figures import axis_label, boundary_segments, metric_label
 from nrftc.sweep.points import Combinations, expand, iter_points, prepare, resolve_points, sample_ids
 from nrftc.sweep.results import load_results
 
-ROOT = Path(__file__).resolve().parents[1]
-BASE = str(ROOT / "configs" / "paper_table2.yaml")
+from .test_sweep_local import ROOT, _write
+from .test_sweep_local import TINY as LOCAL_TINY
+
 TINY = {
-    "name": "tiny",
-    "base": BASE,
-    "set": {"sim.T": 0.2, "output.transient": 0.1},
+    **LOCAL_TINY,
     "controllers": ["NRFTC"],
     "axes": [
         {"key": "robot.model_error.mass_scale", "name": "mass_scale", "values": [0.5, 1.0]},
         {"key": "controllers[NRFTC].params.k2", "name": "k2", "values": [5.0, 11.0, 20.0], "unit": "m/s^3"},
     ],
-    "success": {"max_abs_after": 0.05},
 }
-
-
-def _write(path: Path, data) -> Path:
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 # --- item 7: an output folder that cannot be written: exit 2, `cannot write`, as `nrftc run` ---------------------
@@ -296,3 +289,24 @@ def test_log_spaced_axes_are_drawn_log(tmp_path, monkeypatch):
     assert fig["axes"][0]["hlines"] == [0.05]
     meta = json.loads(json.dumps(load_results(r.out_dir)[1]))
     assert meta["axes"][0]["scale"] == "log" and meta["axes"][0]["unit"] == "m/s^3"
+
+
+# --- item 9 (sweep part): the documented way to read the table works with what nrftc installs -----------------
+def test_the_documented_python_reads_the_results(tmp_path, monkeypatch, capsys):
+    import re
+
+    text = (ROOT / "docs" / "sweeps.md").read_text()
+    (code,) = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert "pandas" not in text  # not installed with nrftc
+    data = {
+        **TINY,
+        "axes": [
+            {"key": "urdf.mass", "name": "link_mass", "values": [5.0, 10.0]},
+            {"key": "controllers[NRFTC].params.k2", "name": "k2", "values": [11.0], "unit": "m/s^3"},
+        ],
+    }
+    run_sweep(data, tmp_path / "runs" / "mass_gain", workers=1, progress=False, report=False)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "docs/sweeps.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "'controller': 'NRFTC'" in out and "success_mean" in out

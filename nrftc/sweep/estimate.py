@@ -11,13 +11,14 @@ what a fresh Python process takes to import what a worker imports and load the k
 :class:`Estimate` turns them into a wall time, the one statement both ``nrftc sweep --dry-run``
 and the run print (:meth:`Estimate.describe`)::
 
-    wall = startup + points * per_point / parallel + finish
+    wall = before + points * per_point / (parallel * share) + finish
 
-with ``parallel = min(workers, cores, points)``; ``startup`` (a LocalCluster's start: each worker
-is a nanny process and its worker process, each a fresh interpreter, so two interpreter starts
-per round of ``cores`` workers) and ``finish`` (closing the cluster, merging the table and
-drawing the report: about one more). The run measures its own startup. Checked against the
-shipped sweeps' wall times within a factor 2 (``tests/test_sweep_estimate.py``; the figures are
+with ``parallel = min(workers, cores, points)`` each on a share of a core (:func:`core_share`: the
+machine's other load), ``before`` everything before the first point: the process's start, loading
+and validating the sweep and, overlapping them, the workers' start (a LocalCluster's start,
+:data:`STARTS_PER_ROUND` fresh-interpreter starts per round of ``cores`` workers), and ``finish`` (closing the cluster, merging the table and
+drawing the report: :data:`STARTS_TO_FINISH` more). The run measures its own start. Checked against
+the shipped sweeps' wall times within a factor 2 (``tests/test_sweep_estimate.py``; the figures are
 in ``docs/sweeps.md``).
 
 **Memory.** :func:`memory_estimate` counts what a run holds at its peak: the merged results table
@@ -42,8 +43,11 @@ from .spec import PER_AXIS_METRICS, SCALAR_METRICS, SweepError, SweepSpec
 
 #: control steps of the two probe runs of :func:`calibrate`
 PROBE_STEPS = (100, 2000)
-#: fresh-interpreter starts per round of workers started together (a nanny and its worker), and to finish
-STARTS_PER_ROUND, STARTS_TO_FINISH = 2.0, 1.0
+#: a LocalCluster's start, in fresh-interpreter starts per round of workers started together: a nanny and its
+#: worker start one after the other, beside the scheduler and the validating client (measured on the shipped
+#: sweeps: 1.7 on an idle machine, 2.9 with the cores shared four ways; docs/sweeps.md), and its stop with the
+#: table's merge and the report
+STARTS_PER_ROUND, STARTS_TO_FINISH = 2.5, 1.0
 
 _CALIBRATIONS: dict[str, Calibration] = {}
 _WORKER_START: list[float] = []
