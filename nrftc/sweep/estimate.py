@@ -14,12 +14,12 @@ and the run print (:meth:`Estimate.describe`)::
     wall = before + points * per_point / (parallel * share) + finish
 
 with ``parallel = min(workers, cores, points)`` each on a share of a core (:func:`core_share`: the
-machine's other load), ``before`` everything before the first point: the process's start, loading
-and validating the sweep and, overlapping them, the workers' start (a LocalCluster's start,
-:data:`STARTS_PER_ROUND` fresh-interpreter starts per round of ``cores`` workers), and ``finish`` (closing the cluster, merging the table and
-drawing the report: :data:`STARTS_TO_FINISH` more). The run measures its own start. Checked against
-the shipped sweeps' wall times within a factor 2 (``tests/test_sweep_estimate.py``; the figures are
-in ``docs/sweeps.md``).
+machine's other load); ``before``: everything before the first point (the process's start, loading
+and validating the sweep and, overlapping them, the workers' start: a LocalCluster's start is
+:data:`STARTS_PER_ROUND` fresh-interpreter starts per round of ``cores`` workers); ``finish``:
+closing the cluster, merging the table and drawing the report (:data:`STARTS_TO_FINISH` more). The
+run measures its own start. Checked against the shipped sweeps' wall times within a factor 2
+(``tests/test_sweep_estimate.py``; the figures are in ``docs/sweeps.md``).
 
 **Memory.** :func:`memory_estimate` counts what a run holds at its peak: the merged results table
 (three copies while :func:`nrftc.sweep.results.merge` reads, deduplicates and writes it) and, in
