@@ -310,3 +310,11 @@ def test_the_documented_python_reads_the_results(tmp_path, monkeypatch, capsys):
     exec(compile(code, "docs/sweeps.md", "exec"), {})
     out = capsys.readouterr().out
     assert "'controller': 'NRFTC'" in out and "success_mean" in out
+
+
+def test_random_draws_that_would_not_fit_are_refused_even_in_a_dry_run(tmp_path, capsys):
+    axes = [{"key": "human_force.amplitude", "name": "force_N", "uniform": [0.0, 11.0]}]
+    f = _write(tmp_path / "r.yaml", {**TINY, "mode": "random", "samples": 10**11, "axes": axes})
+    assert main(["sweep", str(f), "--dry-run", "--yes"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "the drawn axis values" in err, err

@@ -440,17 +440,15 @@ def _execute(prep, result, todo, done, steps, out, workers, scheduler, remote, p
         man.data["skipped"] = result.n_skipped
     n_todo = len(todo) if todo is not None else max(0, result.n_points - len(done))
     bar = None
-    old_term = None
+    old_handlers: dict[int, Any] = {}
+    stop: list[int] = []  # the signal received, kept: its exception may land where Python ignores it (a __del__)
     status, why, failure = "failed", "", None
     if progress is None:
         progress = sys.stderr.isatty()
     try:
         if threading_main():
-
-            def _on_term(signum, frame):
-                raise Terminated(signum, signal.Signals(signum).name)
-
-            old_term = signal.signal(signal.SIGTERM, _on_term)
+            for wanted in (signal.SIGINT, signal.SIGTERM):
+                old_handlers[wanted] = signal.signal(wanted, lambda signum, frame: _on_signal(signum, stop))
         if n_todo or todo is None:  # a streamed sweep learns what is done as it builds each batch
             client = remote.get()[0]
             n_workers = max(1, len(client.scheduler_info().get("workers", {})) or (workers or 1))
@@ -464,7 +462,8 @@ def _execute(prep, result, todo, done, steps, out, workers, scheduler, remote, p
             size = _batch_size(n_todo, wall.per_point, n_workers, batch_seconds)
             bar = _bar(progress, n_todo, prep.spec.name)
             _run_batches(client, as_completed, prep, _stream(prep, todo, done, size, result), n_workers, result, man,
-                         out, bar)  # fmt: skip
+                         out, bar, stop)  # fmt: skip
+        _raise_pending(stop)
         status = "failed" if result.messages else "complete"
         why = "; ".join(result.messages[:3])
     except KeyboardInterrupt:
@@ -477,8 +476,8 @@ def _execute(prep, result, todo, done, steps, out, workers, scheduler, remote, p
     finally:
         if bar is not None:
             bar.close()
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+        for signum, handler in old_handlers.items():
+            signal.signal(signum, handler)
         remote.discard()  # the client and the local cluster, if any
         result.status = status
         with _finishing(man, failure):
@@ -519,7 +518,22 @@ def _bar(progress: bool, total: int, name: str):
     return tqdm(total=total, unit="pt", desc=name)
 
 
-def _run_batches(client, as_completed, prep, batches, n_workers, result, man, out, bar) -> None:
+def _on_signal(signum: int, stop: list[int]) -> None:
+    """SIGINT / SIGTERM during the run: remember it, then raise (KeyboardInterrupt, or Terminated)."""
+    stop.append(signum)
+    _raise_pending(stop)
+
+
+def _raise_pending(stop: list[int]) -> None:
+    """Raise the signal received, if any (again, if its first exception was swallowed)."""
+    if not stop:
+        return
+    if stop[0] == signal.SIGINT:
+        raise KeyboardInterrupt
+    raise Terminated(stop[0], signal.Signals(stop[0]).name)
+
+
+def _run_batches(client, as_completed, prep, batches, n_workers, result, man, out, bar, stop=()) -> None:
     """Submit the batches a few per worker ahead; write each finished one as a shard and count it."""
     job = _job(prep)
     ahead = IN_FLIGHT_PER_WORKER * n_workers
@@ -557,6 +571,7 @@ def _run_batches(client, as_completed, prep, batches, n_workers, result, man, ou
             if bar is not None:
                 bar.update(n)
                 bar.set_postfix(failed=result.n_failed)
+        _raise_pending(list(stop))
         submit()
 
 
