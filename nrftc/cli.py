@@ -324,7 +324,11 @@ def _add_sweep_parser(sub) -> None:
     s.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     s.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT (starts nothing)")
     s.add_argument("--resume", action="store_true", help="skip the points already in the folder's results")
-    s.add_argument("--dry-run", action="store_true", help="validate every point and estimate the time; run nothing")
+    s.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="count and validate the points (200 of a sweep over 5000), estimate time and memory; run nothing",
+    )
     s.add_argument("--force", action="store_true", help="start over in a folder that holds results")
     s.add_argument("--yes", action="store_true", help="allow a sweep over the point limit")
     s.add_argument("--quiet", action="store_true", help="no progress bar, only errors and the folder")
@@ -371,7 +375,7 @@ def _cmd_sweep(args) -> int:
             else f"{result.n_points} points ({result.n_checked} of them, spread evenly, valid)"
         )
         wall = result.wall.describe() if result.wall is not None else "nothing to run"
-        print(f"{args.sweep}: {valid} ({n_ctrl} controllers each); {wall}")
+        print(f"{args.sweep}: {valid} ({n_ctrl} controller{'' if n_ctrl == 1 else 's'} each); {wall}")
         return EXIT_OK
     print(
         f"results: {result.out_dir} ({result.status}: {result.n_run} points run, {result.n_skipped} skipped, "
