@@ -47,6 +47,8 @@ from .points import Point, Prepared, expand, iter_points, prepare, resolve_point
 from .spec import POINT_LIMIT, SweepError, SweepSpec, check_point_limit, load_sweep, parse_sweep
 from .worker import point_payload, run_batch
 
+_Starter = Starter  # the name nrftc.tune imports
+
 #: points validated before a sweep larger than POINT_LIMIT runs (spread evenly, first and last included)
 VALIDATE_SAMPLE = 200
 #: batches per worker submitted ahead of the results

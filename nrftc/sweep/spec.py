@@ -58,7 +58,7 @@ SWEEP_KEYS = (
     "seed",
     "success",
 )
-AXIS_KEYS = ("key", "name", "unit", "values", "linspace", "logspace", "range", "uniform", "loguniform")
+AXIS_KEYS = ("key", "name", "values", "linspace", "logspace", "range", "uniform", "loguniform", "unit")
 DISCRETE_FORMS = ("values", "linspace", "logspace", "range")
 CONTINUOUS_FORMS = ("uniform", "loguniform")
 MODES = ("grid", "random", "latin")
