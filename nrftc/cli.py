@@ -381,16 +381,16 @@ def _cmd_sweep(args) -> int:
         f"results: {result.out_dir} ({result.status}: {result.n_run} points run, {result.n_skipped} skipped, "
         f"{result.n_failed} with a controller not ok)"
     )
+    from .manifest import exit_code
+
     if result.status == "interrupted":
         sig = result.stopped_by or int(signal.SIGINT)
         name = signal.Signals(sig).name
         print(f"nrftc: sweep interrupted ({name}); finished points are kept (rerun with --resume)", file=sys.stderr)
-        return 128 + sig
-    if result.status != "complete":
-        for m in result.messages:
-            print(f"nrftc: sweep: {m}", file=sys.stderr)
-        return EXIT_RUN_FAILED
-    return EXIT_OK
+        return exit_code("interrupted", sig)
+    for m in result.messages:
+        print(f"nrftc: sweep: {m}", file=sys.stderr)
+    return exit_code(result.status)  # the README's table: complete 0, failed 1
 
 
 # --- end of nrftc sweep --------------------------------------------------------------------------------------------
