@@ -324,7 +324,11 @@ def _add_sweep_parser(sub) -> None:
     s.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
     s.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler, tcp://HOST:PORT (starts nothing)")
     s.add_argument("--resume", action="store_true", help="skip the points already in the folder's results")
-    s.add_argument("--dry-run", action="store_true", help="validate every point and estimate the time; run nothing")
+    s.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="count and validate the points (200 of a sweep over 5000), estimate time and memory; run nothing",
+    )
     s.add_argument("--force", action="store_true", help="start over in a folder that holds results")
     s.add_argument("--yes", action="store_true", help="allow a sweep over the point limit")
     s.add_argument("--quiet", action="store_true", help="no progress bar, only errors and the folder")
@@ -344,7 +348,13 @@ def _cmd_sweep(args) -> int:
         raise _BadArgs("give a SWEEP file (e.g. configs/sweeps/paper_mass_gain.yaml) or --report DIR")
     if args.workers is not None and args.workers < 1:
         raise _BadArgs(f"--workers {args.workers}: expected at least 1")
-    echo = (lambda msg: None) if args.quiet else (lambda msg: print(msg, flush=True))
+
+    def echo(msg: str) -> None:  # warnings on stderr (even with --quiet), progress on stdout
+        if msg.startswith("warning"):
+            print(f"nrftc: {msg}", file=sys.stderr, flush=True)
+        elif not args.quiet:
+            print(msg, flush=True)
+
     result = run_sweep(
         args.sweep,
         args.out,
@@ -358,27 +368,29 @@ def _cmd_sweep(args) -> int:
         echo=echo,
     )
     if args.dry_run:
-        import os
-
         n_ctrl = len(result.points[0].config.get("controllers", [])) if result.points else 0
-        w = 1 if args.scheduler else (args.workers or os.cpu_count() or 1)
-        print(
-            f"{args.sweep}: {result.n_points} points valid ({n_ctrl} controllers each); estimated "
-            f"{result.estimate:.0f} s on one core, about {result.estimate / w:.0f} s on {w} local workers"
+        valid = (
+            f"{result.n_points} points valid"
+            if result.n_checked == result.n_points
+            else f"{result.n_points} points ({result.n_checked} of them, spread evenly, valid)"
         )
+        wall = result.wall.describe() if result.wall is not None else "nothing to run"
+        print(f"{args.sweep}: {valid} ({n_ctrl} controller{'' if n_ctrl == 1 else 's'} each); {wall}")
         return EXIT_OK
     print(
         f"results: {result.out_dir} ({result.status}: {result.n_run} points run, {result.n_skipped} skipped, "
         f"{result.n_failed} with a controller not ok)"
     )
+    from .manifest import exit_code
+
     if result.status == "interrupted":
-        print("nrftc: sweep interrupted; finished points are kept (rerun with --resume)", file=sys.stderr)
-        return 130
-    if result.status != "complete":
-        for m in result.messages:
-            print(f"nrftc: sweep: {m}", file=sys.stderr)
-        return EXIT_RUN_FAILED
-    return EXIT_OK
+        sig = result.stopped_by or int(signal.SIGINT)
+        name = signal.Signals(sig).name
+        print(f"nrftc: sweep interrupted ({name}); finished points are kept (rerun with --resume)", file=sys.stderr)
+        return exit_code("interrupted", sig)
+    for m in result.messages:
+        print(f"nrftc: sweep: {m}", file=sys.stderr)
+    return exit_code(result.status)  # the README's table: complete 0, failed 1
 
 
 # --- end of nrftc sweep --------------------------------------------------------------------------------------------

@@ -8,7 +8,7 @@ A sweep file (YAML, the same safe loader as experiment configs)::
     controllers: [NRFTC, LSMC]          # optional subset, by name
     axes:                               # each axis: a key path and its values
       - {key: robot.model_error.mass_scale, values: [0.5, 1.0, 2.0]}
-      - {key: "controllers[NRFTC].params.k2", logspace: [0, 2, 9]}
+      - {key: "controllers[NRFTC].params.k2", logspace: [0, 2, 9], unit: "m/s^3"}
     mode: grid                          # grid | random | latin (with `samples:`)
     samples: 32                         # random / latin only
     repeats: 1                          # Monte Carlo repeats; per-point seeds derived from `seed:`
@@ -20,6 +20,12 @@ Axis values: ``values: [...]``, ``linspace: [a, b, n]``, ``logspace: [a, b, n]``
 ``uniform: [lo, hi]`` and ``loguniform: [lo, hi]``. A key path is any config key path (as for
 ``nrftc run --set``), with controllers addressed by index or by name (``controllers[NRFTC]``),
 or the sweep-only ``urdf.mass`` / ``urdf.mass.LINK`` (see :mod:`nrftc.sweep.urdf_variants`).
+An axis's ``unit:`` labels it in the figures (known keys have one: :data:`~nrftc.sweep.units.AXIS_UNITS`;
+an axis without one is a warning before the run).
+
+A success threshold that no run can meet (an upper bound below 0: every metric is >= 0; a fraction
+above 1; min above max; a metric the task does not have) is an error; ``metric: 0`` on a measured
+error is a warning (only an exact zero meets it).
 
 Every error is one line naming the sweep file, the key path, the bad value and what is valid.
 """
@@ -36,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import ConfigError, NrftcError, closest
+from .units import AXIS_UNITS, COUNT_METRICS, FRACTION_METRICS, METRIC_LABELS, METRIC_UNITS, geometric, metric_unit
 
 SWEEP_KEYS = (
     "name",
@@ -51,7 +58,7 @@ SWEEP_KEYS = (
     "seed",
     "success",
 )
-AXIS_KEYS = ("key", "name", "values", "linspace", "logspace", "range", "uniform", "loguniform")
+AXIS_KEYS = ("key", "name", "values", "linspace", "logspace", "range", "uniform", "loguniform", "unit")
 DISCRETE_FORMS = ("values", "linspace", "logspace", "range")
 CONTINUOUS_FORMS = ("uniform", "loguniform")
 MODES = ("grid", "random", "latin")
@@ -126,6 +133,9 @@ class Axis:
             continuous axis.
         low, high: bounds of a continuous axis (``uniform``/``loguniform``).
         log: a continuous axis sampled uniformly in log10.
+        unit: the axis's unit (the axis's ``unit:``, else from :data:`AXIS_UNITS`; "" unknown, "1" dimensionless).
+        scale: ``log`` for values spaced evenly in log10 (``logspace``, ``loguniform``, or ``values`` in a
+            geometric progression), else ``linear``: how figures draw the axis.
     """
 
     key: str
@@ -134,6 +144,8 @@ class Axis:
     low: float = 0.0
     high: float = 0.0
     log: bool = False
+    unit: str = ""
+    scale: str = "linear"
 
     @property
     def continuous(self) -> bool:
@@ -302,6 +314,49 @@ def _parse_success(value: Any, source: str) -> dict[str, dict[str, float]]:
             out[str(k)] = {b: _num(x, f"{p}.{b}", source) for b, x in v.items()}
         else:
             out[str(k)] = {"max": _num(v, p, source)}
+        _check_reachable(str(k), out[str(k)], v, p, source)
+    return out
+
+
+def _check_reachable(metric: str, bounds: dict[str, float], raw: Any, path: str, source: str) -> None:
+    """Refuse a threshold that no run can meet: every metric is >= 0, a fraction <= 1, min above max."""
+    base = metric.split(".")[0] if metric not in SCALAR_METRICS else metric
+    unit = METRIC_UNITS.get(metric) or METRIC_UNITS.get(base, "")
+    shown = f" [{unit[0] if isinstance(unit, tuple) else unit}]" if unit and unit != ("1", "1") and unit != "1" else ""
+    hi, lo = bounds.get("max"), bounds.get("min")
+    if hi is not None and hi < 0:
+        raise _err(
+            path, raw, f"nothing can meet it: {metric} is >= 0{shown}, so `<= {hi:g}` fails at every point", source
+        )
+    if lo is not None and base in FRACTION_METRICS and lo > 1:
+        raise _err(path, raw, f"nothing can meet it: {metric} is a fraction in [0, 1], so `>= {lo:g}` fails", source)
+    if hi is not None and lo is not None and lo > hi:
+        raise _err(path, raw, f"nothing can meet it: min {lo:g} is above max {hi:g}", source)
+
+
+def success_warnings(spec: SweepSpec, prep: Any) -> list[str]:
+    """One-line warnings given before any work: thresholds hardly any run can meet, axes without a unit.
+
+    ``metric: 0`` on a measured error or time (only an exact zero meets it; a count of steps may
+    well be 0); ``duration: {min: x}`` beyond the base's ``sim.T`` (a run lasts at most T).
+    """
+    out: list[str] = []
+    where = f"{spec.source}: " if spec.source else ""
+    for metric, bounds in spec.success.items():
+        base = metric.split(".")[0] if metric not in SCALAR_METRICS else metric
+        if bounds.get("max") == 0 and base not in COUNT_METRICS:
+            out.append(
+                f"warning: {where}success.{metric}: <= 0 is met only by an exact zero; almost every point will fail"
+            )
+        T = getattr(prep, "base_T", None)
+        if metric == "duration" and T is not None and bounds.get("min", -1.0) > T:
+            out.append(f"warning: {where}success.duration: >= {bounds['min']:g} s is longer than sim.T = {T:g} s")
+    for i, a in enumerate(spec.axes):
+        if not a.unit:
+            out.append(
+                f'warning: {where}axes[{i}].unit: no unit known for {a.key}; give one ("1" if dimensionless) '
+                "so that the figures label it"
+            )
     return out
 
 
@@ -395,7 +450,13 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
             raise _err(f"{p}.key", key, f"two axes with the same column {column!r}: give one a name:", source)
         columns.append(column)
         values, lo, hi, log = _axis_values(dict(ax), p, source, mode)
-        axes.append(Axis(key=key.strip(), column=column, values=values, low=lo, high=hi, log=log))
+        unit = ax.get("unit")
+        if unit is not None and not isinstance(unit, str):
+            raise _err(f"{p}.unit", unit, 'expected a unit as text, e.g. kg, N, m/s^3 ("1": dimensionless)', source)
+        k = key.strip()
+        unit = unit if unit is not None else AXIS_UNITS.get("urdf.mass" if k.startswith("urdf.mass") else k, "")
+        scale = "log" if ("logspace" in ax or log or ("values" in ax and geometric(values))) else "linear"
+        axes.append(Axis(key=k, column=column, values=values, low=lo, high=hi, log=log, unit=unit, scale=scale))
     ctrls = data.get("controllers")
     if ctrls is not None and (not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls)):
         raise _err("controllers", ctrls, "expected a non-empty list of controller names", source)
@@ -449,6 +510,8 @@ def check_point_limit(spec: SweepSpec, yes: bool) -> None:
 
 
 __all__ = [
+    "METRIC_LABELS",
+    "METRIC_UNITS",
     "MODES",
     "PER_AXIS_METRICS",
     "POINT_LIMIT",
@@ -461,5 +524,7 @@ __all__ = [
     "TooManyPoints",
     "check_point_limit",
     "load_sweep",
+    "metric_unit",
     "parse_sweep",
+    "success_warnings",
 ]
