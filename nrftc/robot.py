@@ -97,6 +97,7 @@ class Robot:
         locked: every locked joint and its position [rad or m].
         chain: the controlled chain (:class:`nrftc.chain.Chain`: base link, tip frame, joints, candidates).
         off_chain: the joints locked because they are off the chain (or above its base).
+        requested_locks: the joints locked because they were asked for (``locked_joints`` or a shipped list).
         posture: where the locked joints' positions come from, in words.
         inertia_findings: the link inertias found non-physical (:class:`nrftc.inertia.Finding`).
         missing_meshes: visual meshes that were not found.
@@ -145,6 +146,7 @@ class Robot:
         self.velocity_limit = np.where(vel > 0, vel, np.inf)
         self.chain = loaded.chain
         self.off_chain = tuple(loaded.off_chain)
+        self.requested_locks = tuple(loaded.requested)
         self.posture = loaded.posture
         self.inertia_findings = list(loaded.inertia)
 

@@ -294,6 +294,8 @@ class LoadedModel:
         format: the description format (``urdf``, ``xacro`` or ``mjcf``).
         full_model: the model before locking (every joint of the file).
         links: each link's own inertia in its link frame (see :func:`link_inertias`).
+        requested: the joints locked because they were asked for (``locked_joints``, or a shipped robot's
+            list), on or off the chain; a rerun names these, the rest follow from the chain.
     """
 
     model: pin.Model
@@ -312,6 +314,7 @@ class LoadedModel:
     format: str = "urdf"
     full_model: pin.Model | None = None
     links: dict[str, pin.Inertia] = field(default_factory=dict)
+    requested: tuple[str, ...] = ()
 
 
 def link_inertias(xml: str) -> dict[str, pin.Inertia]:
@@ -434,6 +437,7 @@ def load_models(
         fmt,
         full,
         links,
+        tuple(requested),
     )
 
 

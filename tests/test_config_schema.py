@@ -252,4 +252,5 @@ def test_view_names_the_run_config_when_its_robot_is_bad(tmp_path):
 def test_locked_joints_survive_a_rerun(tmp_path):
     exp = nrftc.config.load_experiment(ROOT / "configs" / "panda_figure8.yaml", ["sim.T=0.01"])
     locked = exp.resolved["robot"]["locked_joints"]
-    np.testing.assert_equal(set(locked), set(exp.robot.locked))
+    # the fingers (panda's shipped list) are written with their positions; a rerun locks them the same way
+    assert locked == {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0} == exp.robot.locked

@@ -191,7 +191,7 @@ def test_user_law_without_parts_refuses_a_surface(user_plugins, two_link):
 
 def _readme_blocks():
     text = (ROOT / "README.md").read_text()
-    section = text.split("## Your own", 1)[1].split("\n## ", 1)[0]
+    section = text.split("### Your own plug-in", 1)[1].split("\n## ", 1)[0]
     return re.findall(r"```python\n(.*?)```", section, flags=re.S)
 
 

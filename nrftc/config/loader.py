@@ -103,7 +103,7 @@ def load_config_robot(spec: RobotSection, base_dir: Path, source: str = "") -> t
         ee_frame=robot.ee_frame,
         task=list(robot.task.axes) if robot.task.name == "custom" else robot.task.name,
         gravity=tuple(robot.gravity.tolist()),
-        locked_joints={n: v for n, v in robot.locked.items() if n not in robot.off_chain},
+        locked_joints={n: v for n, v in robot.locked.items() if n in robot.requested_locks},
         package_dirs=pkg or None,
         srdf=srdf,
     )
