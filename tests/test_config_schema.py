@@ -7,7 +7,6 @@ import inspect
 import warnings
 from dataclasses import FrozenInstanceError, dataclass
 
-import numpy as np
 import pytest
 import yaml
 
