@@ -23,6 +23,8 @@ _spec.loader.exec_module(rf)
 @pytest.mark.slow
 @pytest.mark.parametrize("config", rf.CONFIGS)
 def test_shipped_config_is_bit_identical_to_its_fixture(config):
+    if why := rf.version_mismatch():  # last bits are defined only for the libraries they were recorded with
+        pytest.skip(f"fixtures {why}; CI installs the recorded ones (.ci/constraints.txt)")
     stored = json.loads((rf.FIXTURES / f"{config}.json").read_text())
     assert rf.diff(stored, rf.fingerprint(config)) == []
 
@@ -39,3 +41,14 @@ def test_diff_reports_a_changed_array_and_metric():
     assert any(
         "metric 'rms'" in line for line in rf.diff(old, {"controllers": {"A": {"arrays": {"q": "aa"}, "metrics": {}}}})
     )
+
+
+def test_ci_installs_the_library_versions_the_fixtures_were_recorded_with():
+    """CI's constraints pin exactly the versions in versions.json, so CI compares bits and never skips."""
+    recorded = json.loads(rf.VERSIONS.read_text())
+    pins = dict(
+        line.strip().split("==", 1)
+        for line in (ROOT / ".ci" / "constraints.txt").read_text().splitlines()
+        if "==" in line and not line.lstrip().startswith("#")
+    )
+    assert {name: pins.get(name) for name in rf.LIBRARIES} == recorded

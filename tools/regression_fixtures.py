@@ -4,8 +4,10 @@
 For every shipped config in ``configs/`` (the paper cases and the larger arms) it runs
 the experiment without figures or replay and records, per controller, every field of
 ``metrics.json`` but ``wall_time`` and the SHA-256 of every array of the ``.npz`` log
-(its dtype, shape and bytes). ``tests/test_regression.py`` re-runs the configs and
-compares bit for bit.
+(its dtype, shape and bytes), and in ``versions.json`` the versions of the libraries whose
+rounding a run depends on (Pinocchio, NumPy, numba, llvmlite, SciPy). ``tests/test_regression.py``
+re-runs the configs and compares bit for bit where those versions match (CI installs them from
+``.ci/constraints.txt``); with other versions it skips, saying which differ.
 
 Usage::
 
@@ -39,6 +41,28 @@ CONFIGS = (
     "z1_position",
     "two_link_singular",
 )
+
+
+#: the libraries whose last bits a run's arithmetic depends on; the fixtures record their versions
+LIBRARIES = ("pin", "numpy", "numba", "llvmlite", "scipy")
+VERSIONS = FIXTURES / "versions.json"
+
+
+def library_versions() -> dict[str, str]:
+    """The installed versions of :data:`LIBRARIES` (name -> version)."""
+    from importlib.metadata import version
+
+    return {name: version(name) for name in LIBRARIES}
+
+
+def version_mismatch() -> str:
+    """Why the fixtures cannot be compared bit for bit here ("" when the libraries match the recorded ones)."""
+    if not VERSIONS.is_file():
+        return f"{VERSIONS.relative_to(ROOT)} is missing"
+    recorded = json.loads(VERSIONS.read_text())
+    here = library_versions()
+    diffs = [f"{n} {recorded.get(n)} -> {here[n]}" for n in LIBRARIES if recorded.get(n) != here[n]]
+    return "" if not diffs else "recorded with other library versions (" + ", ".join(diffs) + ")"
 
 
 def array_digest(arr: np.ndarray) -> str:
@@ -94,6 +118,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--configs", nargs="*", default=list(CONFIGS))
     args = ap.parse_args(argv)
     FIXTURES.mkdir(parents=True, exist_ok=True)
+    if args.write:
+        VERSIONS.write_text(json.dumps(library_versions(), indent=1, sort_keys=True) + "\n")
+    elif why := version_mismatch():
+        print(f"note: the fixtures were {why}: last bits may differ")
     bad = 0
     for cfg in args.configs:
         fp = fingerprint(cfg)
