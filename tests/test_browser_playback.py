@@ -80,9 +80,7 @@ def _scene_points(contents: mp.PlaybackContents, t: float) -> tuple[np.ndarray, 
         shown = [next(s for s in shown if s[2] <= t <= s[2] + s[3])]
     for name, off, _, _ in shown:
         root, off = meta["paths"][name], np.asarray(off, dtype=float)
-        bodies += [
-            _track_at(c, ".position", t) + off for p, c in clips.items() if p.startswith(root + "/robot/")
-        ]
+        bodies += [_track_at(c, ".position", t) + off for p, c in clips.items() if p.startswith(root + "/robot/")]
         for c in contents.commands:
             if c["type"] == "set_object" and c["path"] in (root + "/actual_path", root + "/desired_path"):
                 array = c["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
@@ -105,9 +103,7 @@ def _check_rendered(html_path: Path, tmp_path: Path) -> dict:
     t = 0.5 * meta["duration"]
     # Same viewer and camera, empty scene: keep only the commands that set up the view.
     view = [
-        raw
-        for raw, c in zip(contents.raw, contents.commands)
-        if c["path"].startswith(("/Grid", "/Axes", "/Cameras"))
+        raw for raw, c in zip(contents.raw, contents.commands) if c["path"].startswith(("/Grid", "/Axes", "/Cameras"))
     ]
     empty_path = tmp_path / "empty.html"
     empty_path.write_text(export.page(view, meta), encoding="utf-8")
@@ -116,9 +112,7 @@ def _check_rendered(html_path: Path, tmp_path: Path) -> dict:
         scene = browser.capture(html_path, ready_js=ready)
         empty = browser.capture(empty_path, ready_js=ready)
     assert scene.ready == len(contents.commands), "every command was applied"
-    assert not [
-        line for line in scene.console + empty.console if line.startswith(("exception", "console.error"))
-    ]
+    assert not [line for line in scene.console + empty.console if line.startswith(("exception", "console.error"))]
 
     # No network: the page asked for itself and for inline data only.
     for capture, path in ((scene, html_path), (empty, empty_path)):
@@ -143,9 +137,7 @@ def _check_rendered(html_path: Path, tmp_path: Path) -> dict:
     margin = 0.08 * max(WIDTH, HEIGHT)  # link radii, joint spheres, label text
     lo, hi = drawn_px.min(axis=0) - margin, drawn_px.max(axis=0) + margin
     inside = (xs >= lo[0]) & (xs <= hi[0]) & (ys >= lo[1]) & (ys <= hi[1])
-    assert inside.mean() > 0.97, (
-        f"changed pixels outside where the scene projects: box {box}, expected {lo}..{hi}"
-    )
+    assert inside.mean() > 0.97, f"changed pixels outside where the scene projects: box {box}, expected {lo}..{hi}"
     # The arm is drawn where its bodies project: changed pixels next to (nearly) every body centre.
     on_screen = [p for p in body_px if 0 <= p[0] < WIDTH and 0 <= p[1] < HEIGHT]
     assert on_screen, "no body projects into the view"
@@ -167,8 +159,9 @@ def playback_html(tmp_path_factory) -> Path:
     from .conftest import ROOT
 
     out = tmp_path_factory.mktemp("paper_run") / "run"
-    result = run_experiment(ROOT / "configs" / "paper_table2.yaml", out, overrides=["sim.T=2.5"], figures=False,
-                            html=True)
+    result = run_experiment(
+        ROOT / "configs" / "paper_table2.yaml", out, overrides=["sim.T=2.5"], figures=False, html=True
+    )
     assert result.ok
     return result.run_dir / "playback.html"
 
@@ -183,9 +176,7 @@ def test_scrubbing_moves_the_arm(playback_html, tmp_path):
     with _browser.Browser(width=WIDTH, height=HEIGHT) as browser:
         for t in (0.0, 2.0):
             shots.append(
-                _png_to_array(
-                    browser.capture(playback_html, ready_js=_browser.READY_JS.replace("{t}", repr(t))).png
-                )
+                _png_to_array(browser.capture(playback_html, ready_js=_browser.READY_JS.replace("{t}", repr(t))).png)
             )
     assert (np.abs(shots[0] - shots[1]).sum(axis=2) > PIXEL_THRESHOLD).mean() > 0.002
 

@@ -136,8 +136,10 @@ def main() -> int:
         print(f"the specialized loop does not reproduce the toolkit's run (max |dq| = {dq:.2e})", file=sys.stderr)
         return 1
     print(f"reproduces the toolkit's NRFTC run of the paper case: max |dq| = {dq:.1e} rad, max |dtau| = {dtau:.1e} N m")
-    print(f"hand-specialized floor: {best:.3f} s for {n * DT:g} s simulated = {best / n * 1e6:.1f} us/step, "
-          f"{n * DT / best:.1f}x real time (best of {args.repeat})")
+    print(
+        f"hand-specialized floor: {best:.3f} s for {n * DT:g} s simulated = {best / n * 1e6:.1f} us/step, "
+        f"{n * DT / best:.1f}x real time (best of {args.repeat})"
+    )
     return 0
 
 

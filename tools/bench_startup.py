@@ -65,6 +65,7 @@ def main() -> int:
     envs = [dict(env, **(c[4] if len(c) > 4 else {})) for c in CASES]
     for c, e in zip(CASES, envs):  # warm the file cache, the bytecode caches and the kernels' cache
         run_once(c[1], e)
+
     def timer(a: list[str], e: dict[str, str]):
         return lambda: run_once(a, e)
 

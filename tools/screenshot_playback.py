@@ -22,9 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("html", help="playback file written by nrftc (export_html / nrftc view --html)")
     parser.add_argument("out", help="PNG to write")
-    parser.add_argument(
-        "--time", type=float, default=None, help="animation time to show [s] (default: middle)"
-    )
+    parser.add_argument("--time", type=float, default=None, help="animation time to show [s] (default: middle)")
     parser.add_argument("--width", type=int, default=1280, help="image width [px]")
     parser.add_argument("--height", type=int, default=720, help="image height [px]")
     parser.add_argument("--browser", default=None, help="browser executable (default: search for Chromium)")

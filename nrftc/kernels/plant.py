@@ -164,6 +164,7 @@ def make_rk4(plant: Any, dt: float, integrator: str = "rk4") -> Advance | None:
     """
     from ..disturbances.paper import PaperDisturbance
     from ..integrators import is_euclidean
+
     if integrator != "rk4":
         return None
     model = plant.model

@@ -17,6 +17,7 @@ def continuous_axis(s: float, g: float, z: float, c: Any) -> tuple[float, float]
     sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
     return -(c[0] * g * s + c[1] * abs(s) ** c[2] * sg), z  # eq. (26)
 
+
 class ContinuousTerm(RobustTerm):
     r"""``u = -(k1p g s + k2p |s|^upsilon sgn(s))`` (eq. 26), ``g = lambda2 (gamma/iota) |edot|^(gamma/iota-1)``.
 

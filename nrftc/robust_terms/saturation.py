@@ -19,6 +19,7 @@ def saturation_axis(s: float, g: float, z: float, c: Any) -> tuple[float, float]
     sat = 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)  # eq. (28)
     return -c[0] * sat, z  # eq. (27)
 
+
 class SaturationTerm(RobustTerm):
     r"""``u = -(delta + eta) sat(s)`` (eq. 27), ``sat(s) = sgn(s)`` if ``|s| > phi_sat`` else ``s/phi_sat`` (eq. 28).
 

@@ -16,6 +16,7 @@ def sign_axis(s: float, g: float, z: float, c: Any) -> tuple[float, float]:
     sg = 1.0 if s > 0.0 else (-1.0 if s < 0.0 else 0.0)
     return -c[0] * sg, z
 
+
 class SignTerm(RobustTerm):
     r"""``u = -(delta + eta) sgn(s)`` (eq. 17): robust, but chatters.
 
