@@ -18,6 +18,7 @@ from __future__ import annotations
 import io
 import math
 import re
+import stat
 import xml.etree.ElementTree as ET
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass, field
@@ -47,7 +48,7 @@ def file_format(path: Path) -> str:
     if name.endswith(".mjcf"):
         return "mjcf"
     if name.endswith(".xml"):
-        head = _read_bytes(path)[:4096].decode("utf-8", "replace")
+        head = read_bytes(path)[:4096].decode("utf-8", "replace")
         body = re.sub(r"<\?.*?\?>|<!--.*?-->", "", head, flags=re.DOTALL)
         tag = re.search(r"<\s*([A-Za-z_][\w:.-]*)", body)
         root = tag.group(1) if tag else ""
@@ -58,8 +59,18 @@ def file_format(path: Path) -> str:
     return "urdf"
 
 
-def _read_bytes(path: Path) -> bytes:
+def read_bytes(path: Path) -> bytes:
+    """A description file's bytes (a regular file of at most :data:`MAX_BYTES`).
+
+    Raises:
+        URDFError: not a regular file, too large, or unreadable (naming the file).
+    """
     try:
+        st = path.stat()
+        if not stat.S_ISREG(st.st_mode):
+            raise URDFError(path, "not a regular file: a robot description must be a regular file")
+        if st.st_size > MAX_BYTES:
+            raise URDFError(path, f"{st.st_size} bytes: larger than the {MAX_BYTES >> 20} MiB a description may have")
         with path.open("rb") as fh:
             raw = fh.read(MAX_BYTES + 1)
     except OSError as err:
@@ -67,6 +78,31 @@ def _read_bytes(path: Path) -> bytes:
     if len(raw) > MAX_BYTES:
         raise URDFError(path, f"larger than the {MAX_BYTES >> 20} MiB a robot description may have")
     return raw
+
+
+def read_robot_xml(path: Path, raw: bytes | None = None, what: str = "") -> ET.Element:
+    """Parse a ``<robot>`` document (a URDF, or an SRDF), from ``raw`` when given (e.g. expanded xacro).
+
+    DOCTYPE/ENTITY declarations are refused, never expanded.
+
+    Args:
+        path: the file (read when ``raw`` is None; named in errors).
+        raw: the document's bytes, if already at hand.
+        what: what the document is, for the root-tag error (``" (an SRDF)"``).
+
+    Raises:
+        URDFError: unreadable, entities, malformed XML, or a root other than ``<robot>``.
+    """
+    if raw is None:
+        raw = read_bytes(path)
+    refuse_entities(path, raw)
+    try:
+        root = ET.fromstring(raw)
+    except ET.ParseError as err:
+        raise URDFError(path, f"malformed XML: {err}") from err
+    if root.tag != "robot":
+        raise URDFError(path, f"root element is <{root.tag}>, expected <robot>{what}")
+    return root
 
 
 def refuse_entities(path: Path, raw: bytes) -> None:
@@ -93,7 +129,7 @@ def expand_xacro(path: Path, mappings: dict[str, str] | None = None) -> bytes:
         URDFError: the file needs ROS at expansion time (``$(find PKG)``), names a missing argument or
             include, or is not valid xacro; one line naming the file.
     """
-    refuse_entities(path, _read_bytes(path))
+    refuse_entities(path, read_bytes(path))
     try:
         import xacro
     except ImportError as err:  # pragma: no cover - a core dependency
@@ -153,14 +189,7 @@ def read_srdf(path: Path) -> SRDF:
     Raises:
         URDFError: unreadable, malformed, not ``<robot>``, or a joint value that is not a number.
     """
-    raw = _read_bytes(path)
-    refuse_entities(path, raw)
-    try:
-        root = ET.fromstring(raw)
-    except ET.ParseError as err:
-        raise URDFError(path, f"malformed XML: {err}") from err
-    if root.tag != "robot":
-        raise URDFError(path, f"root element is <{root.tag}>, expected <robot> (an SRDF)")
+    root = read_robot_xml(path, what=" (an SRDF)")
     postures: dict[str, dict[str, float]] = {}
     for state in root.findall("group_state"):
         name = state.get("name") or ""

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 import os
-import stat
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -37,7 +36,17 @@ import numpy as np
 import pinocchio as pin
 
 from .chain import Chain, select_chain
-from .description import MAX_BYTES, SRDF, expand_xacro, file_format, find_srdf, read_srdf, refuse_entities
+from .description import (
+    MAX_BYTES,
+    SRDF,
+    expand_xacro,
+    file_format,
+    find_srdf,
+    read_bytes,
+    read_robot_xml,
+    read_srdf,
+    refuse_entities,
+)
 from .exceptions import JointNotFound, RobotNotFound, URDFError
 from .inertia import MODES, Finding
 from .locking import (
@@ -198,31 +207,6 @@ def resolve_urdf(urdf: str | os.PathLike) -> tuple[Path, ShippedRobot | None]:
 
 MAX_URDF_BYTES = MAX_BYTES
 """Largest robot description file read [bytes] (16 MiB; the shipped ones are under 100 KiB)."""
-
-
-def _read_xml(path: Path, raw: bytes | None = None) -> ET.Element:
-    """Parse a URDF (from ``raw`` when given, e.g. expanded xacro), refusing entities and other roots."""
-    if raw is None:
-        try:
-            st = path.stat()
-            if not stat.S_ISREG(st.st_mode):
-                raise URDFError(path, "not a regular file: a URDF must be a regular file")
-            if st.st_size > MAX_URDF_BYTES:
-                raise URDFError(path, f"{st.st_size} bytes: larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have")
-            with path.open("rb") as fh:
-                raw = fh.read(MAX_URDF_BYTES + 1)
-        except OSError as err:
-            raise URDFError(path, f"cannot read file: {err.strerror}") from err
-        if len(raw) > MAX_URDF_BYTES:
-            raise URDFError(path, f"larger than the {MAX_URDF_BYTES >> 20} MiB a URDF may have")
-    refuse_entities(path, raw)
-    try:
-        root = ET.fromstring(raw)
-    except ET.ParseError as err:
-        raise URDFError(path, f"malformed XML: {err}") from err
-    if root.tag != "robot":
-        raise URDFError(path, f"root element is <{root.tag}>, expected <robot>")
-    return root
 
 
 def _floats(text: str | None, n: int, path: Path, what: str) -> list[float]:
@@ -454,7 +438,7 @@ def _read_description(urdf: str | os.PathLike, package_dirs: Sequence[str | os.P
     if fmt == "mjcf":
         full, visual, links, missing = _load_mjcf(path)
         return path, shipped, fmt, full, None, links, visual, missing
-    root = _read_xml(path, expand_xacro(path) if fmt == "xacro" else None)
+    root = read_robot_xml(path, expand_xacro(path) if fmt == "xacro" else None)
     _check_structure(root, path)
     dropped = resolve_visual_meshes(root, path, dirs)
     for fname, why in dropped:
@@ -498,7 +482,7 @@ def _visual(
 
 def _load_mjcf(path: Path) -> tuple[pin.Model, pin.GeometryModel, dict[str, pin.Inertia], list[str]]:
     """An MJCF file's model, visual geometry and per-body inertias (Pinocchio's MJCF parser)."""
-    refuse_entities(path, path.read_bytes()[: MAX_URDF_BYTES + 1])
+    refuse_entities(path, read_bytes(path))
     try:
         model = pin.buildModelFromMJCF(str(path))
     except (RuntimeError, ValueError) as err:
