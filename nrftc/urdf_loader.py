@@ -37,7 +37,6 @@ import pinocchio as pin
 
 from .chain import Chain, select_chain
 from .description import (
-    MAX_BYTES,
     SRDF,
     expand_xacro,
     file_format,
@@ -203,10 +202,6 @@ def resolve_urdf(urdf: str | os.PathLike) -> tuple[Path, ShippedRobot | None]:
             return shipped_file.resolve(), None
         raise URDFError(name, "no such file (nor in example-robot-data's robots/ folder)")
     raise RobotNotFound(name, sorted(SHIPPED_ROBOTS))
-
-
-MAX_URDF_BYTES = MAX_BYTES
-"""Largest robot description file read [bytes] (16 MiB; the shipped ones are under 100 KiB)."""
 
 
 def _floats(text: str | None, n: int, path: Path, what: str) -> list[float]:
