@@ -17,15 +17,18 @@ import pinocchio as pin
 from .chain import tip_candidates
 from .exceptions import NrftcError
 
-_TYPES = {"R": "revolute", "P": "prismatic", "RUB": "continuous", "FreeFlyer": "floating", "Planar": "planar"}
-
 
 def joint_type(joint: Any) -> str:
-    """A Pinocchio joint model's URDF type name (``revolute``, ``continuous``, ``prismatic``, ...)."""
+    """A Pinocchio joint model's URDF type name (``revolute``, ``continuous``, ``prismatic``, ``floating``, ...)."""
     short = joint.shortname().removeprefix("JointModel")
-    for key in ("RUB", "FreeFlyer", "Planar"):
-        if short.startswith(key):
-            return _TYPES[key]
+    for prefix, name in (
+        ("RUB", "continuous"),
+        ("RevoluteUnbounded", "continuous"),
+        ("FreeFlyer", "floating"),
+        ("Planar", "planar"),
+    ):
+        if short.startswith(prefix):
+            return name
     if short.startswith(("R", "Revolute")):
         return "revolute"
     if short.startswith(("P", "Prismatic")):
