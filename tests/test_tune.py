@@ -122,9 +122,25 @@ def test_killed_worker_loses_no_trial(tmp_path):
         cluster.close()
 
 
-def test_pareto_front_knee_and_pick(tmp_path):
+def test_pareto_front_knee_and_pick(tmp_path, monkeypatch):
+    import re
+
+    from nrftc import plots
+
+    labels: dict[str, list[str]] = {}
+    save = plots._save
+
+    def record(fig, path):  # every axis of every tune figure says its unit (issue 23's rule)
+        labels[Path(path).name] = [lab for ax in fig.axes for lab in (ax.get_xlabel(), ax.get_ylabel()) if lab]
+        save(fig, path)
+
+    monkeypatch.setattr(plots, "_save", record)
     spec = dict(TUNE, scenarios=["nominal"], objective={"type": "pareto"}, batch=4, constraints=[])
     r = run_tune(spec, tmp_path / "p", workers=1, trials=4)
+    assert {"objective.png", "params.png", "pareto.png"} <= set(labels)
+    for name, labs in labels.items():
+        assert labs and all(re.search(r"\[[^\[\]]+\]$", lab) for lab in labs), (name, labs)
+    assert labels["params.png"][:2] == ["k1 [m/s^2 per (unit of s)^(1/2)]", "k2 [m/s^3]"]
     front = (tmp_path / "p" / "pareto.csv").read_text().splitlines()
     assert front[0] == "trial,k1,k2,tracking,chattering" and len(front) >= 2
     numbers = [int(line.split(",")[0]) for line in front[1:]]

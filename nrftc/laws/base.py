@@ -83,6 +83,13 @@ class ControlLaw(Plugin, ABC):
         self.part_names = names
         self._configure({k: v for k, v in given.items() if k in self.defaults}, path, context)
 
+    def param_units(self) -> dict[str, str]:
+        """Each parameter's declared unit (the law's and its parts'), name -> unit ("" if dimensionless)."""
+        out = {p.name: p.unit for p in type(self).PARAMS}
+        for key, name in self.part_names.items():
+            out.update({p.name: p.unit for p in self.parts[key].family[name].PARAMS})
+        return out
+
     @classmethod
     def resolve_parts(cls, given: Mapping[str, Any], path: str) -> dict[str, str]:
         """The name of every part, defaults filled in, in declaration order.

@@ -41,8 +41,10 @@ class SuperTwistingTerm(RobustTerm):
     name = "super_twisting"
     equation = "29"
     PARAMS = (
-        Param("k1", 9.0, Vector(gt=0), "", "gain on |s|^(1/2) sgn(s) (unit set by the surface's s)"),
-        Param("k2", 11.0, Vector(gt=0), "", "integral gain; >= bound on the uncertainty's rate"),
+        Param("k1", 9.0, Vector(gt=0), "m/s^2 per (unit of s)^(1/2)", "gain on |s|^(1/2) sgn(s) (an acceleration)"),
+        Param(
+            "k2", 11.0, Vector(gt=0), "m/s^3", "integral gain; >= bound on the uncertainty's rate (rad/s^3: rotation)"
+        ),
     )
 
     def axis_constants(self) -> list[tuple[float, ...]]:

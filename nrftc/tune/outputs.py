@@ -125,6 +125,15 @@ def best_config(setup: Setup, params: dict[str, Any]) -> dict:
     return resolved
 
 
+def _objective_unit(setup: Setup) -> str:
+    """The objective's unit: its tracking metric's, plus the chattering term's when it is weighted in."""
+    from ..sweep.units import metric_unit
+
+    obj = setup.spec.objective
+    unit = metric_unit(obj.metric, setup.task_axes) or "1"
+    return unit if not obj.chattering else f"{unit} + {obj.chattering:g} x {obj.chattering_metric}"
+
+
 def _fig_history(study, setup: Setup, path: Path) -> None:
     from optuna.trial import TrialState
 
@@ -143,8 +152,8 @@ def _fig_history(study, setup: Setup, path: Path) -> None:
     if not setup.spec.pareto:
         ax.step(xs, curve, where="post", color="C3", label="best so far")
     ax.set_yscale("log")
-    ax.set_xlabel("trial")
-    ax.set_ylabel(f"objective ({setup.spec.objective.type} {setup.spec.objective.metric})")
+    ax.set_xlabel("trial [1]")
+    ax.set_ylabel(f"objective: {setup.spec.objective.type} {setup.spec.objective.metric} [{_objective_unit(setup)}]")
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -163,22 +172,22 @@ def _fig_scatter(study, setup: Setup, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 5))
     vals = [math.log10(max(t.values[0], 1e-12)) for t in done]
     sc = ax.scatter([t.params[a.name] for t in done], [t.params[b.name] for t in done], c=vals, cmap="viridis_r", s=22)
-    fig.colorbar(sc, ax=ax, label="log10 objective")
+    fig.colorbar(sc, ax=ax, label=f"log10 objective [log10 {_objective_unit(setup)}]")
     ch = chosen_trial(setup, study, None)
     if ch is not None:
         ax.scatter([ch.params[a.name]], [ch.params[b.name]], marker="*", s=200, c="red", label=f"chosen: {ch.number}")
         ax.legend()
     ax.set_xscale("log" if a.log else "linear")
     ax.set_yscale("log" if b.log else "linear")
-    ax.set_xlabel(a.name)
-    ax.set_ylabel(b.name)
+    ax.set_xlabel(f"{a.name} [{setup.units.get(a.name) or 'no unit declared'}]")
+    ax.set_ylabel(f"{b.name} [{setup.units.get(b.name) or 'no unit declared'}]")
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
 
 
-def _fig_pareto(study, path: Path) -> None:
+def _fig_pareto(study, setup: Setup, path: Path) -> None:
     from optuna.trial import TrialState
 
     from ..plots import _plt, _save
@@ -191,8 +200,12 @@ def _fig_pareto(study, path: Path) -> None:
     ax.plot([t.values[0] for t in front], [t.values[1] for t in front], "o-", c="C3", label="Pareto front")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("tracking (worst over scenarios)")
-    ax.set_ylabel("chattering (worst over scenarios)")
+    from ..sweep.units import metric_unit
+
+    obj = setup.spec.objective
+    ax.set_xlabel(f"tracking: worst {obj.metric} over scenarios [{metric_unit(obj.metric, setup.task_axes) or '1'}]")
+    chat = metric_unit(obj.chattering_metric, setup.task_axes) or "1"
+    ax.set_ylabel(f"chattering: worst {obj.chattering_metric} over scenarios [{chat}]")
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()
@@ -322,7 +335,7 @@ def write_outputs(setup: Setup, study, out: Path, man, pick: str | None) -> list
     if len(spec.params) >= 2:
         plots.append(("params.png", lambda p: _fig_scatter(study, setup, p)))
     if spec.pareto:
-        plots.append(("pareto.png", lambda p: _fig_pareto(study, p)))
+        plots.append(("pareto.png", lambda p: _fig_pareto(study, setup, p)))
     if n_c:
         for name, draw in plots:
             man.will_write(figs / name)

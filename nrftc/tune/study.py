@@ -82,6 +82,7 @@ class Setup:
         scenario_ov: scenario name -> overrides after the base config (set, URDF copy, scenario's own).
         theory: the theory start (None if the tuned controller has no k1, k2).
         job: what every Dask task shares (see :func:`nrftc.sweep.worker.run_batch`).
+        units: each of the tuned controller's params' declared unit ("" if dimensionless).
     """
 
     spec: TuneSpec
@@ -94,6 +95,7 @@ class Setup:
     scenario_ov: dict[str, list[str]]
     theory: TheoryStart | None
     job: dict[str, Any]
+    units: dict[str, str] = field(default_factory=dict)
 
 
 def _variant(spec: TuneSpec, edits: Mapping[str, float], sets: list[str], folder: Path) -> list[str]:
@@ -185,7 +187,10 @@ def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None) -> 
         "success": {},
     }
     eff = [float(e) for e in exp.robot.effort_limit]
-    setup = Setup(spec, index, names, dict(resolved), tuple(exp.robot.task.axes), eff, base_set, scen, theory, job)
+    units = exp.build_controllers()[index].law.param_units()
+    setup = Setup(
+        spec, index, names, dict(resolved), tuple(exp.robot.task.axes), eff, base_set, scen, theory, job, units
+    )
     base_vals = {p.name: _plain(resolved[p.name]) for p in spec.params}
     with robot_cache():  # every scenario builds with the base gains: a bad scenario fails here, before any trial
         for s in spec.scenarios:
