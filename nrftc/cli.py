@@ -443,7 +443,7 @@ class _BadArgs(Exception):
 def _stop_signals() -> Iterator[None]:
     """SIGTERM and SIGHUP raise :class:`~nrftc.exceptions.Terminated` (SIGINT already raises KeyboardInterrupt),
     so that every ``finally`` runs: the manifest is marked interrupted, child servers are stopped."""
-    from .exceptions import clear_stop, request_stop
+    from .exceptions import clear_stop, quiet_lost_stops, request_stop
 
     def handler(signum, frame):
         signal.signal(signum, signal.SIG_DFL)  # a second one stops at once, without clean-up
@@ -456,7 +456,8 @@ def _stop_signals() -> Iterator[None]:
         with contextlib.suppress(ValueError, OSError):  # not the main thread: leave the handlers alone
             previous[sig] = signal.signal(sig, handler)
     try:
-        yield
+        with quiet_lost_stops():
+            yield
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)

@@ -9,10 +9,12 @@ message can name both. Messages are one line: the CLI prints them as they are.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import os
 import reprlib
-from collections.abc import Iterable, Sequence
+import sys
+from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
 #: Every command's exit codes, the README's table (``nrftc run``, ``check``, ``view``, ``sweep``, the scorecard):
@@ -471,6 +473,28 @@ def request_stop(signum: int, name: str) -> Terminated:
 def clear_stop() -> None:
     """Forget a recorded stop signal (when a command starts and ends)."""
     _STOP.clear()
+
+
+@contextlib.contextmanager
+def quiet_lost_stops() -> Iterator[None]:
+    """While active, a stop that Python could not raise (inside a ``__del__`` or a garbage-collector callback) is
+    not printed as "Exception ignored ... Traceback": it was recorded by :func:`request_stop` and is raised
+    again (:func:`check_stop`, or the sweep's own record), so the user sees one line, as for any stop.
+
+    Other unraisable exceptions go to the hook that was installed before.
+    """
+    previous = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        if _STOP and isinstance(unraisable.exc_value, (Terminated, KeyboardInterrupt)):
+            return
+        previous(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = previous
 
 
 def check_stop() -> None:

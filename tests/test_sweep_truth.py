@@ -318,3 +318,36 @@ def test_random_draws_that_would_not_fit_are_refused_even_in_a_dry_run(tmp_path,
     assert main(["sweep", str(f), "--dry-run", "--yes"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "the drawn axis values" in err, err
+
+
+def test_a_recorded_stop_lost_in_a_del_is_not_printed_and_raised_again():
+    """The CI flake: SIGTERM landed in pyarrow's ParquetWriter.__del__, so Python printed 'Exception ignored ...
+    Traceback' beside the sweep's one line. A recorded stop is now kept quiet there, and raised again."""
+    import sys
+
+    from nrftc.exceptions import Terminated, check_stop, clear_stop, quiet_lost_stops, request_stop
+
+    seen = []
+    before = sys.unraisablehook
+    sys.unraisablehook = lambda u: seen.append(type(u.exc_value).__name__)
+
+    class StopsInDel:
+        def __del__(self):
+            raise request_stop(15, "SIGTERM")
+
+    class FailsInDel:
+        def __del__(self):
+            raise ValueError("not a stop")
+
+    try:
+        with quiet_lost_stops():
+            obj = StopsInDel()
+            del obj
+            other = FailsInDel()
+            del other
+        with pytest.raises(Terminated, match="SIGTERM"):
+            check_stop()  # the waiting loops raise it again
+    finally:
+        sys.unraisablehook = before
+        clear_stop()
+    assert seen == ["ValueError"]  # only the stop is kept quiet; anything else still reaches the previous hook

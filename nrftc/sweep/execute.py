@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from .._io import available_memory_bytes, os_cause
-from ..exceptions import NrftcError, OutputError, Terminated
+from ..exceptions import NrftcError, OutputError, Terminated, clear_stop, quiet_lost_stops, request_stop
 from ..manifest import RunManifest
 from . import results as res
 from .cluster import CONNECT_TIMEOUT, WORKER_ENV, Starter, connect, shutdown, threading_main
@@ -447,8 +447,10 @@ def _execute(prep, result, todo, done, steps, out, workers, scheduler, remote, p
     status, why, failure = "failed", "", None
     if progress is None:
         progress = sys.stderr.isatty()
+    quiet = contextlib.ExitStack()
     try:
         if threading_main():
+            quiet.enter_context(quiet_lost_stops())  # a signal landing in a __del__ is re-raised, not printed
             for wanted in (signal.SIGINT, signal.SIGTERM):
                 old_handlers[wanted] = signal.signal(wanted, lambda signum, frame: _on_signal(signum, stop))
         if n_todo or todo is None:  # a streamed sweep learns what is done as it builds each batch
@@ -480,6 +482,9 @@ def _execute(prep, result, todo, done, steps, out, workers, scheduler, remote, p
             bar.close()
         for signum, handler in old_handlers.items():
             signal.signal(signum, handler)
+        if stop:
+            clear_stop()  # the sweep's own record (its status says interrupted)
+        quiet.close()
         remote.discard()  # the client and the local cluster, if any
         result.status = status
         with _finishing(man, failure):
@@ -521,8 +526,10 @@ def _bar(progress: bool, total: int, name: str):
 
 
 def _on_signal(signum: int, stop: list[int]) -> None:
-    """SIGINT / SIGTERM during the run: remember it, then raise (KeyboardInterrupt, or Terminated)."""
+    """SIGINT / SIGTERM during the run: remember it (here, and for :func:`~nrftc.exceptions.quiet_lost_stops`),
+    then raise (KeyboardInterrupt, or Terminated)."""
     stop.append(signum)
+    request_stop(signum, signal.Signals(signum).name)
     _raise_pending(stop)
 
 
