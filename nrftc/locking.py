@@ -24,6 +24,11 @@ from .meshes import first_message
 
 
 def build_model(xml: str, path: Path) -> pin.Model:
+    """Pinocchio's model of a URDF text.
+
+    Raises:
+        URDFError: Pinocchio refuses it (its first message line, naming ``path``).
+    """
     try:
         return pin.buildModelFromXML(xml)
     except (RuntimeError, ValueError) as err:
@@ -122,6 +127,7 @@ def posture_configuration(
 
 
 def locked_value(model: pin.Model, name: str, q: np.ndarray) -> float:
+    """The position joint ``name`` has in q (nq,): [rad or m], a continuous joint's as an angle [rad]."""
     joint = model.joints[model.getJointId(name)]
     if joint.nq == 2 and joint.nv == 1:
         return float(math.atan2(q[joint.idx_q + 1], q[joint.idx_q]))
