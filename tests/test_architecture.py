@@ -55,6 +55,8 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "nrftc.build",
             "nrftc.core_terms",
             "nrftc.integrators",
+            "nrftc.engines",
+            "nrftc.recorder",
             "nrftc.simulation",
             "nrftc.log",
             "nrftc.metrics",

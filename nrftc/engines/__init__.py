@@ -1,0 +1,28 @@
+"""Plant engines (``plant.engine``): the physics that holds the arm's true state (see :mod:`nrftc.engines.base`).
+
+========================  ==============================================================
+name                      engine
+========================  ==============================================================
+pinocchio (default)       :class:`~nrftc.engines.pinocchio.PinocchioEngine`: ABA + RK4/Euler
+========================  ==============================================================
+
+A new engine is a subclass of :class:`~nrftc.engines.base.Engine` whose ``backend`` returns a
+:class:`~nrftc.engines.base.PlantBackend`, registered here (or with :func:`register_engine`).
+"""
+
+from __future__ import annotations
+
+from ..registry import Registry
+from .base import Engine, EngineContext, PlantBackend
+from .pinocchio import PinocchioBackend, PinocchioEngine
+
+ENGINES: Registry[Engine] = Registry("plant engine", Engine, {"pinocchio": PinocchioEngine})
+"""Every plant engine known by name."""
+
+
+def register_engine(name: str, cls: type[Engine], replace: bool = False) -> None:
+    """Make an :class:`Engine` subclass usable as ``plant.engine: {type: name}``."""
+    ENGINES.register(name, cls, replace)
+
+
+__all__ = ["ENGINES", "Engine", "EngineContext", "PinocchioBackend", "PinocchioEngine", "PlantBackend", "register_engine"]
