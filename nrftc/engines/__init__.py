@@ -25,4 +25,12 @@ def register_engine(name: str, cls: type[Engine], replace: bool = False) -> None
     ENGINES.register(name, cls, replace)
 
 
-__all__ = ["ENGINES", "Engine", "EngineContext", "PinocchioBackend", "PinocchioEngine", "PlantBackend", "register_engine"]
+__all__ = [
+    "ENGINES",
+    "Engine",
+    "EngineContext",
+    "PinocchioBackend",
+    "PinocchioEngine",
+    "PlantBackend",
+    "register_engine",
+]
