@@ -19,6 +19,7 @@ import pinocchio as pin
 if TYPE_CHECKING:
     from .config.sections import ExperimentConfig
     from .controller import Controller
+    from .engines.base import PlantBackend
     from .plant import PlantParts
     from .robot import Robot
     from .simulation import Plant, ReferenceTable, SimSettings, SimulationLog
@@ -44,6 +45,7 @@ class Experiment:
         seed: the experiment seed.
         config: the resolved :class:`~nrftc.config.sections.ExperimentConfig` (``resolved`` is its dict).
         plant_parts: the realistic plant's parts (:class:`~nrftc.plant.PlantParts`), or None: the ideal plant.
+        engine: the ``plant.engine`` plug-in (:class:`~nrftc.engines.base.Engine`), or None: Pinocchio.
     """
 
     name: str
@@ -65,6 +67,7 @@ class Experiment:
     seed: int
     config: ExperimentConfig | None = None
     plant_parts: PlantParts | None = None
+    engine: Any = None
     _last: tuple[float, np.ndarray] | None = field(default=None, init=False, repr=False, compare=False)
 
     def build_controllers(self) -> list[Controller]:
@@ -128,9 +131,10 @@ class Experiment:
         """Run one controller (from :meth:`build_controllers`) on a fresh plant; return its SimulationLog."""
         from .simulation import simulate
 
+        plant = self.make_plant()
         return simulate(
             controller,
-            self.make_plant(),
+            plant,
             self.reference,
             self.q0,
             self.v0,
@@ -138,7 +142,16 @@ class Experiment:
             progress=progress,
             desired_position=None if self.robot.task.rotational else self.desired_position,
             reference_samples=self.reference_samples,
+            backend=self.make_backend(plant),
         )
+
+    def make_backend(self, plant: Plant) -> PlantBackend:
+        """A fresh plant backend for one run on ``plant`` (:meth:`make_plant`), by ``plant.engine``."""
+        if self.engine is None:
+            from .engines.pinocchio import PinocchioBackend
+
+            return PinocchioBackend(plant, self.sim.dt, self.sim.integrator)
+        return self.engine.backend(plant, self.sim)
 
     def make_plant(self) -> Plant:
         """A fresh :class:`~nrftc.simulation.Plant` with the scenario models (and the realistic plant's parts)."""

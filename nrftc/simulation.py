@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -29,9 +30,11 @@ import pinocchio as pin
 from .exceptions import InputError, SimulationError, SingularityError
 from .integrators import INTEGRATORS, STEPPERS, manifold_integrate, stepper
 from .log import LOG_LAYOUT, LogColumn, SimulationLog, log_buffers
+from .recorder import Recorder
 
 if TYPE_CHECKING:
     from .controller import Controller
+    from .engines.base import PlantBackend
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _aba = pin.aba
@@ -301,12 +304,14 @@ def simulate(
     desired_position: Callable[[float], np.ndarray] | None = None,
     strict: bool = False,
     reference_samples: Callable[[np.ndarray], ReferenceTable] | None = None,
+    backend: PlantBackend | None = None,
 ) -> SimulationLog:
     """Run one controller on the plant from (q0, v0) for ``settings.T``.
 
     The reference is sampled at every control time before the loop (``reference`` and
-    ``desired_position`` must be functions of t alone); the log's rows are written into
-    preallocated :func:`log_buffers`.
+    ``desired_position`` must be functions of t alone); the rows are written by a
+    :class:`~nrftc.recorder.Recorder`; the true state moves in ``backend`` (a
+    :class:`~nrftc.engines.base.PlantBackend`), behind the plant's :class:`~nrftc.plant.SignalPath`.
 
     Args:
         controller: a :class:`~nrftc.controller.Controller` (reset before the run).
@@ -322,6 +327,8 @@ def simulate(
         reference_samples: ``ts (N,) -> ReferenceTable``, the reference (and p_d) at all times at
             once, equal to ``reference``/``desired_position`` row by row (e.g.
             :meth:`~nrftc.scenario.Experiment.reference_samples`); None: ``reference`` per time.
+        backend: the plant backend of this run (made for ``plant``); None: a
+            :class:`~nrftc.engines.pinocchio.PinocchioBackend` on ``plant`` with ``settings.integrator``.
 
     Returns:
         The :class:`SimulationLog`; ``status`` is not ``"ok"`` if the run stopped early
@@ -333,84 +340,95 @@ def simulate(
             holds the partial log and its message equals the log's ``message``.
         UnknownName: ``settings.integrator`` is not one of :data:`INTEGRATORS`.
         InputError: q0 / v0 of another shape than the plant's (nq,) / (nv,) or not finite, a plant
-            whose sizes differ from the controller's robot, or settings with T < control_dt.
+            or backend whose sizes differ from the controller's robot, or settings with T < control_dt.
     """
-    import time as _time
-
-    from .robot import input_array
+    from .engines.pinocchio import PinocchioBackend
+    from .plant.path import SignalPath
 
     task = controller.robot.task
-    m, nq, nv = task.m, plant.model.nq, plant.model.nv
-    if (controller.robot.nq, controller.robot.nv) != (nq, nv):
-        raise InputError(
-            "simulate", "plant", f"has nq, nv = {nq}, {nv}; the controller's robot has {controller.robot.nq}, "
-            f"{controller.robot.nv}",
-        )  # fmt: skip
-    q0 = input_array("simulate", "q0", q0, (nq,), "nq of the plant")
-    v0 = input_array("simulate", "v0", v0, (nv,), "nv of the plant")
-    _check_settings(settings)
+    q0, v0 = _check_run(controller, plant, q0, v0, settings)
     n = settings.n_control + 1
-    sub = settings.substeps
-    dt, cdt = settings.dt, settings.control_dt
-    integ = settings.integrator
-    stepper(integ)  # an unknown name fails here, before the run, not at the first plant step
-    lim = settings.torque_limits
-    # preallocated log rows (a row assignment copies: the controller's arrays may be buffers it reuses);
-    # q and v are written by the plant step straight into the next row, and the rows already written are
-    # what the controller is given (a sensor may keep them: they never change)
-    buf = log_buffers(n, m, nq, nv)
-    ts = np.arange(n) * cdt  # equal to k * control_dt, bit for bit
-    buf["t"][:] = ts
+    stepper(settings.integrator)  # an unknown name fails here, before the run, not at the first plant step
+    if backend is None:
+        backend = PinocchioBackend(plant, settings.dt, settings.integrator)
+    if (backend.nq, backend.nv) != (plant.model.nq, plant.model.nv):
+        raise InputError("simulate", "backend", f"has nq, nv = {backend.nq}, {backend.nv}: expected the plant's")
+    ts = np.arange(n) * settings.control_dt  # equal to k * control_dt, bit for bit
     poses = None
     if reference_samples is not None:
         table = reference_samples(ts)
     else:
         table, poses = _sample_reference(reference, ts, task, desired_position)
-    XD, XDD, XDDD, R_d = table.xd, table.xd_dot, table.xd_ddot, table.R
-    P_d = table.p
-    Bq, Bv, Btau, Bpee = buf["q"], buf["v"], buf["tau"], buf["p_ee"]
-    Be, Bedot, Bs, BFx, Bf = buf["e"], buf["edot"], buf["s"], buf["Fx"], buf["f"]
-    Bsat, Btcmd = buf["saturated"], buf["tau_cmd"]
-    Brot = np.zeros((n, 3)) if task.rotational else None  # log3 of the actual rotation, for x
-    smin: list[float] = []
-    reg: list[bool] = []
-    f_on: list[bool] = []
-    b_smin, b_reg, b_fon = smin.append, reg.append, f_on.append
-    rows = task.index
-    v_max = settings.v_max
-    v_max2 = v_max * v_max
-    no_force = np.zeros(m)
-    last = n - 1
-    controller.reset()
-    Bq[0], Bv[0] = q0, v0
-    # the plant step: the compiled RK4 where it applies, else Plant.step (also when a caller replaced it)
-    advance = plant.compiled_step(dt, integ)
-    step = plant.step
-    q_sub, v_sub = np.zeros(nq), np.zeros(nv)  # the state between substeps
-    # the realistic plant (nrftc.plant): each block below is skipped entirely when its part is off
-    sensing, actuation = plant.sensing, plant.actuation
-    if sensing is not None:
+    signals = SignalPath(plant.sensing, plant.actuation, settings.torque_limits)
+    truth = None
+    if signals.senses:
         from .plant import TaskTruth
 
-        sensing.reset(Bq[0], Bv[0])
         truth = TaskTruth(controller.robot.model, controller.robot.ee_frame_id, task)
-        Bqm, Bvm, Bfm = buf["q_meas"], buf["v_meas"], buf["f_meas"]
-    if actuation is not None:
-        actuation.reset(cdt, lim)
-        Btapp = buf["tau_applied"]
-    status = "ok"
-    stop: SimulationError | None = None  # why the run stopped early; its message goes to the log
-    bar = None
-    if progress:
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=n, desc=controller.name, unit="step", leave=False, mininterval=0.25, file=sys.stderr)
-        except ImportError:  # pragma: no cover
-            bar = None
-    SE3 = pin.SE3
+    rec = Recorder(n, task, plant.model.nq, plant.model.nv, truth)
+    rec.buf["t"][:] = ts
+    controller.reset()
+    rec.buf["q"][0], rec.buf["v"][0] = q0, v0
+    signals.reset(q0, v0, settings.control_dt)
+    backend.reset(q0, v0, 0.0)
+    bar = _progress_bar(n, controller.name) if progress else None
     wall0 = _time.perf_counter()
-    k = 0
+    try:
+        end, status, stop = _loop(controller, plant, backend, signals, rec, table, poses, settings, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = _time.perf_counter() - wall0
+    log = rec.finish(
+        end,
+        table,
+        plant.Kf,
+        sensed=signals.senses,
+        actuated=signals.actuates,
+        clamped=signals.clamps,
+        controller=controller.name,
+        status=status,
+        message="" if stop is None else str(stop),
+        wall=wall,
+    )
+    if stop is not None and strict:
+        stop.log = log
+        raise stop
+    return log
+
+
+def _loop(
+    controller: Controller,
+    plant: Plant,
+    backend: PlantBackend,
+    signals: Any,
+    rec: Recorder,
+    table: ReferenceTable,
+    poses: list[Any] | None,
+    settings: SimSettings,
+    bar: Any,
+) -> tuple[int, str, SimulationError | None]:
+    """The control loop of :func:`simulate`: rows 0.. of ``rec``; returns (rows written, status, why it stopped).
+
+    Each control step: the true state (row k), what the controller sees (``signals.measure``), the law, the
+    torque the arm gets (``signals.command``), the row's terms, then ``substeps`` plant steps of the backend
+    under that torque (zero-order hold), whose end state is row k + 1.
+    """
+    buf = rec.buf
+    Bq, Bv, Btau, Bsat, Btcmd = buf["q"], buf["v"], buf["tau"], buf["saturated"], buf["tau_cmd"]
+    Bqm, Bvm, Bfm, Btapp = buf["q_meas"], buf["v_meas"], buf["f_meas"], buf["tau_applied"]
+    XD, XDD, XDDD, R_d, P_d = table.xd, table.xd_dot, table.xd_ddot, table.R, table.p
+    n, sub, dt, cdt = settings.n_control + 1, settings.substeps, settings.dt, settings.control_dt
+    v_max = settings.v_max
+    v_max2 = v_max * v_max
+    no_force = np.zeros(controller.robot.task.m)
+    senses, actuates, clamps = signals.senses, signals.actuates, signals.clamps
+    apply, advance, state, measure, command = (
+        backend.apply, backend.advance, backend.state, signals.measure, signals.command
+    )  # fmt: skip
+    force, compute, record = plant.force, controller.compute, rec.control
+    SE3 = pin.SE3
+    last = n - 1
     for k in range(n):
         t = k * cdt
         q, v = Bq[k], Bv[k]
@@ -420,61 +438,32 @@ def simulate(
             xd = SE3(R_d[k], P_d[k])
         else:
             xd = XD[k]
-        xd_dot, xd_ddot = XDD[k], XDDD[k]
-        f = plant.force(t, q, v)
-        if sensing is None:
-            qc, vc, fc = q, v, f
-        else:  # the controller sees the measurement
-            qc, vc, fc = sensing.measure(q, v, f)
+        xd_dot = XDD[k]
+        f = force(t, q, v)
+        qc, vc, fc = q, v, f
+        if senses:  # the controller sees the measurement
+            qc, vc, fc = measure(q, v, f)
             Bqm[k], Bvm[k] = qc, vc
             if fc is not None:
                 Bfm[k] = fc
         try:
-            tau = controller.compute(t, qc, vc, xd, xd_dot, xd_ddot, f_ext=fc if fc is not None else no_force)
+            tau = compute(t, qc, vc, xd, xd_dot, XDDD[k], f_ext=fc if fc is not None else no_force)
         except SingularityError as err:
-            status, stop = "singular", SimulationError(controller.name, t, str(err))
-            break
-        if actuation is not None:  # delay, clamp, lag, rate limit
+            return k, "singular", SimulationError(controller.name, t, str(err))
+        if actuates or clamps:
             Btcmd[k] = tau
-            tau = np.array(actuation.apply(tau), dtype=float)  # a copy: the actuator keeps its own state
-            Btapp[k] = tau
-            Bsat[k] = bool(actuation.saturated)
-        elif lim is not None:
-            Btcmd[k] = tau
-            clamped = np.clip(tau, -lim, lim)
-            Bsat[k] = bool((clamped != tau).any())
-            tau = clamped
+            tau, Bsat[k] = command(tau)
+            if actuates:
+                Btapp[k] = tau
         Btau[k] = tau
-        info = controller.last
-        pl = controller.placement
-        e_k, edot_k = info.e, info.edot
-        if sensing is not None:  # log the truth, not the controller's estimate
-            pl, e_k, edot_k = truth.evaluate(q, v, xd, xd_dot)
-        Bpee[k] = pl.translation  # the placement is a live view: the row keeps a copy
-        if Brot is not None:
-            Brot[k] = pin.log3(pl.rotation)
-        Be[k] = e_k
-        Bedot[k] = edot_k
-        Bs[k] = info.s
-        BFx[k] = info.Fx
-        b_smin(info.sigma_min)
-        b_reg(info.regularized)
-        b_fon(f is not None)
-        if f is not None:
-            Bf[k] = f
+        record(k, controller, q, v, xd, xd_dot, f)
         if k == last:
             break
-        tau = Btau[k]  # the row: the controller may overwrite its own array at the next call
-        q_next, v_next = Bq[k + 1], Bv[k + 1]
+        apply(Btau[k])  # the row: the controller may overwrite its own array at the next call
         for j in range(sub):
-            q_out, v_out = (q_next, v_next) if j == sub - 1 else (q_sub, v_sub)
-            if advance is not None:
-                vv = advance(t + j * dt, q, v, tau, q_out, v_out)
-            else:
-                qn, vn = step(t + j * dt, q, v, tau, dt, integ)
-                q_out[:], v_out[:] = qn, vn
-                vv = float(vn @ vn) if math.isfinite(float(qn @ qn)) else math.nan
-            q, v = q_out, v_out
+            vv = advance(dt, t + j * dt)
+        q, v = state()
+        Bq[k + 1], Bv[k + 1] = q, v
         if bar is not None:
             bar.update(1)
         # cheap test first: |v|_2 <= v_max implies max |v_i| <= v_max (and a NaN fails it)
@@ -482,53 +471,36 @@ def simulate(
             vmax = float(np.abs(v).max())
             finite = math.isfinite(vmax) and bool(np.all(np.isfinite(q)))
             if not finite or vmax > v_max:
-                status = "diverged"
                 what = "non-finite state" if not finite else f"|v| = {vmax:.3g} rad/s exceeds v_max = {v_max:g}"
-                stop = SimulationError(controller.name, t + cdt, what)
-                k += 1
-                break
-    if bar is not None:
-        bar.close()
-    wall = _time.perf_counter() - wall0
-    end = n if status == "ok" else k
-    arrays: dict[str, Any] = {name: a[:end] for name, a in buf.items()}
-    arrays["sigma_min"][:] = smin[:end]
-    arrays["regularized"][:] = reg[:end]
-    # the columns that follow from the rows written in the loop and the reference table
-    fon = np.array(f_on[:end], dtype=bool)
-    trans_rows = [i for i, a in enumerate(task.axes) if not a.startswith("r")]
-    if trans_rows and fon.any():  # the human's force on the robot, -Kf f, on the translational axes
-        trans_axes = np.array([("x", "y", "z").index(task.axes[i]) for i in trans_rows])
-        arrays["f_world"][np.ix_(fon, trans_axes)] = -plant.Kf * arrays["f"][fon][:, trans_rows]
-    p_ee = arrays["p_ee"]
-    if Brot is not None:
-        arrays["x"][:] = np.concatenate([p_ee, Brot[:end]], axis=1)[:, rows]
-    else:
-        arrays["x"][:] = p_ee[:, rows]
-    arrays["xd"][:] = XD[:end]
-    arrays["xd_dot"][:] = XDD[:end]
-    if P_d is not None:
-        arrays["p_des"][:] = P_d[:end]
-    else:
-        arrays["p_des"][:] = p_ee
-        arrays["p_des"][:, rows] = XD[:end]
-    # the parts that are off: what the controller saw and the plant got is the state and the command
-    if sensing is None:
-        arrays["q_meas"], arrays["v_meas"], arrays["f_meas"] = (
-            arrays["q"].copy(),
-            arrays["v"].copy(),
-            arrays["f"].copy(),
-        )
-    if actuation is None:
-        arrays["tau_applied"] = arrays["tau"].copy()
-        if lim is None:
-            arrays["tau_cmd"] = arrays["tau"].copy()
-    message = "" if stop is None else str(stop)
-    log = SimulationLog(controller=controller.name, status=status, message=message, wall_time=wall, **arrays)
-    if stop is not None and strict:
-        stop.log = log
-        raise stop
-    return log
+                return k + 1, "diverged", SimulationError(controller.name, t + cdt, what)
+    return n, "ok", None
+
+
+def _check_run(
+    controller: Controller, plant: Plant, q0: np.ndarray, v0: np.ndarray, settings: SimSettings
+) -> tuple[np.ndarray, np.ndarray]:
+    """The checked start state (q0 (nq,), v0 (nv,)) of a run; refuse a plant or settings the run cannot use."""
+    from .robot import input_array
+
+    nq, nv = plant.model.nq, plant.model.nv
+    if (controller.robot.nq, controller.robot.nv) != (nq, nv):
+        raise InputError(
+            "simulate", "plant", f"has nq, nv = {nq}, {nv}; the controller's robot has {controller.robot.nq}, "
+            f"{controller.robot.nv}",
+        )  # fmt: skip
+    q0 = input_array("simulate", "q0", q0, (nq,), "nq of the plant")
+    v0 = input_array("simulate", "v0", v0, (nv,), "nv of the plant")
+    _check_settings(settings)
+    return q0, v0
+
+
+def _progress_bar(n: int, name: str) -> Any:
+    """A tqdm bar of n steps on stderr, or None without tqdm."""
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover
+        return None
+    return tqdm(total=n, desc=name, unit="step", leave=False, mininterval=0.25, file=sys.stderr)
 
 
 def _check_settings(settings: SimSettings) -> None:

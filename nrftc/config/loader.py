@@ -272,8 +272,12 @@ def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
     )
 
     plant_parts = None
+    engine = None
     if cfg.plant is not None:  # the realistic plant; its payload goes onto the plant's model here
         plant_parts = _plant_parts(cfg.plant, robot, plant_model, cfg)
+        engine = _engine(cfg.plant.engine, robot, plant_model, cfg)
+        if engine is not None:
+            plant_parts.specs["engine"] = {"type": engine.name, **engine.params}
 
     limits = _torque_limits(cfg.sim.torque_limits, robot, "sim.torque_limits")
     s: SimSection = replace(cfg.sim, torque_limits=None if limits is None else limits.tolist())
@@ -345,7 +349,28 @@ def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
         seed=cfg.seed,
         config=resolved,
         plant_parts=plant_parts,
+        engine=engine,
     )
+
+
+def _engine(spec: Any, robot: Robot, plant_model: pin.Model, cfg: ExperimentConfig) -> Any:
+    """The ``plant.engine`` plug-in (:data:`nrftc.engines.ENGINES`) built for the plant's model, or None: not given."""
+    from ..engines import ENGINES, EngineContext
+
+    if spec is None:
+        return None
+    cls, params = ENGINES.split(spec, "plant.engine")
+    context = EngineContext(
+        model=plant_model,
+        frame=robot.ee_frame,
+        m=robot.task.m,
+        dt=cfg.sim.dt,
+        control_dt=cfg.sim.control_dt or cfg.sim.dt,
+        integrator=cfg.sim.integrator,
+        robot=robot,
+        extra={"nq": plant_model.nq, "nv": plant_model.nv, "seed": cfg.seed},
+    )
+    return cls(params, "plant.engine", context)
 
 
 def _plant_parts(spec: PlantSection, robot: Robot, plant_model: pin.Model, cfg: ExperimentConfig) -> Any:

@@ -319,6 +319,9 @@ class PlantSection(Section):
     payload: Any = setting(None, doc="unmodelled payload: none | rigid_body {mass, com, inertia, frame}")
     push: Any = setting(None, doc="external push: none | pulse {force, t_on, duration, frame}")
     seed: int | None = setting(None, check=integer(ge=0), doc="seed of every random part (null: the top-level seed)")
+    engine: Any = setting(
+        None, emit="if_set", doc="plant engine (nrftc.engines): pinocchio (default) | {type: name, **params}"
+    )
 
 
 def _plant(value: Any, path: str) -> PlantSection:

@@ -63,8 +63,11 @@ class PlantBackend(Protocol):
         """Hold the joint torque tau (nv,) [N m] from now on (zero-order hold) until the next call."""
         ...
 
-    def advance(self, dt: float) -> float:
-        """Integrate the dynamics by dt [s] under the held torque; :attr:`t` grows by dt.
+    def advance(self, dt: float, t: float | None = None) -> float:
+        """Integrate the dynamics by dt [s] under the held torque, from time ``t``; :attr:`t` becomes ``t + dt``.
+
+        ``t`` is the step's start time [s] when the caller knows it exactly (a loop on a control grid passes
+        ``k control_dt + j dt``, so time-dependent terms see the grid's bits); None: the backend's :attr:`t`.
 
         Returns:
             ``v.v`` [rad^2/s^2] of the new state, or NaN when the new state is not finite (the loop's cheap
