@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 from collections.abc import Iterator
@@ -482,6 +483,8 @@ def main(argv: list[str] | None = None) -> int:
         "inspect": _cmd_inspect,
         "tune": _cmd_tune,
     }
+    out = sys.stdout
+    sys.stdout = _PipeGuard(out)
     try:
         with _stop_signals():
             return handlers[args.command](args)
@@ -510,6 +513,53 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return EXIT_RUN_FAILED
+    finally:
+        sys.stdout = out
+
+
+class _PipeGuard:
+    """``sys.stdout`` for a command whose reader may go away (``nrftc run ... | head``).
+
+    When the pipe closes, the rest of the output is dropped (file descriptor 1 goes to ``/dev/null``, so the
+    interpreter's last flush cannot fail either) and the command carries on: a run still writes its files and
+    exits with its own status.
+
+    Args:
+        stream: the text stream to guard (the real ``sys.stdout``).
+    """
+
+    def __init__(self, stream: Any):
+        self._stream = stream
+        self.closed_pipe = False
+
+    def write(self, text: str) -> int:
+        """Write ``text`` (nothing once the pipe is closed); returns its length."""
+        if not self.closed_pipe:
+            try:
+                self._stream.write(text)
+            except BrokenPipeError:
+                self._drop()
+        return len(text)
+
+    def flush(self) -> None:
+        """Flush the stream (nothing once the pipe is closed)."""
+        if not self.closed_pipe:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._drop()
+
+    def _drop(self) -> None:
+        self.closed_pipe = True
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):  # not a real file (a test's capture): nothing to redirect
+            pass
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -259,3 +259,19 @@ def test_view_writes_html_for_one_controller(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "not a run directory" in err and "NOPE" in err
     assert not (tmp_path / "x.html").exists()
+
+
+def test_a_reader_that_goes_away_does_not_stop_the_run(tmp_path):
+    """``nrftc run ... | true`` (or ``| head``): the run still writes every file and exits with its own status, quietly."""
+    out = tmp_path / "runs"
+    cmd = (
+        f"{sys.executable} -m nrftc run {ROOT / 'configs' / 'paper_table2.yaml'} --set sim.T=0.3 "
+        f"--set output.figures=false --set output.html=false --set output.dir={out} | true; "
+        "echo ${PIPESTATUS[0]}"
+    )
+    proc = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=300)
+    assert proc.stdout.strip() == "0", proc.stderr
+    assert "BrokenPipe" not in proc.stderr and "internal error" not in proc.stderr
+    (run,) = out.iterdir()
+    assert {"LSMC.npz", "NTSMC.npz", "NRFTC.npz", "metrics.json", "run.json"} <= {p.name for p in run.iterdir()}
+    assert json.loads((run / "run.json").read_text())["status"] == "complete"
