@@ -262,7 +262,7 @@ def test_view_writes_html_for_one_controller(tmp_path, capsys):
 
 
 def test_a_reader_that_goes_away_does_not_stop_the_run(tmp_path):
-    """``nrftc run ... | true`` (or ``| head``): the run still writes every file and exits with its own status, quietly."""
+    """``nrftc run ... | head``: the run still writes every file and exits with its own status, quietly."""
     out = tmp_path / "runs"
     cmd = (
         f"{sys.executable} -m nrftc run {ROOT / 'configs' / 'paper_table2.yaml'} --set sim.T=0.3 "
