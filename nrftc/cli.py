@@ -1,4 +1,4 @@
-"""The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``, ``sweep``, ``tune``.
+"""The ``nrftc`` command: ``run``, ``check``, ``list``, ``view``, ``sweep``, ``tune``, ``serve-plant``, ``hw run``.
 
 Exit codes (one table for every command, :mod:`nrftc.exceptions` ``EXIT_*`` and
 :data:`nrftc.manifest.EXIT_CODES`): 0 success, 2 bad input (config, URDF, arguments,
@@ -107,6 +107,9 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--incomplete", action="store_true", help="show the finished controllers of an incomplete run")
     _add_sweep_parser(sub)
     _add_tune_parser(sub)
+    from .hw.commands import add_parsers as _add_hw_parsers  # nrftc serve-plant, nrftc hw run (issue 21)
+
+    _add_hw_parsers(sub)
     return p
 
 
@@ -436,6 +439,13 @@ def _cmd_tune(args) -> int:
 # --- end of nrftc tune ---------------------------------------------------------------------------------------------
 
 
+def _cmd_hw(args) -> int:
+    """``nrftc serve-plant`` and ``nrftc hw run``: :mod:`nrftc.hw.commands`."""
+    from .hw import commands
+
+    return commands.cmd_serve_plant(args) if args.command == "serve-plant" else commands.cmd_hw(args)
+
+
 class _BadArgs(Exception):
     pass
 
@@ -482,6 +492,8 @@ def main(argv: list[str] | None = None) -> int:
         "sweep": _cmd_sweep,
         "inspect": _cmd_inspect,
         "tune": _cmd_tune,
+        "serve-plant": _cmd_hw,
+        "hw": _cmd_hw,
     }
     out = sys.stdout
     sys.stdout = _PipeGuard(out)

@@ -225,9 +225,17 @@ def run_controller(exp: Experiment, ctrl: Any, *, progress: bool = False) -> tup
         ``(log, metrics)``: the :class:`~nrftc.simulation.SimulationLog` and the metrics dict of
         :func:`nrftc.metrics.compute_metrics`, plus ``wall_time`` [s].
     """
-    robot = exp.robot
     log = exp.simulate(ctrl, progress=progress)
-    mt = compute_metrics(
+    mt = log_metrics(exp, log)
+    mt["wall_time"] = log.wall_time
+    return log, mt
+
+
+def log_metrics(exp: Experiment, log: SimulationLog) -> dict:
+    """The metrics of one controller's log with the experiment's output settings (``nrftc run``'s and ``nrftc hw
+    run``'s): :func:`nrftc.metrics.compute_metrics` on the task axes, the transient, the robot's joint limits."""
+    robot = exp.robot
+    return compute_metrics(
         log,
         task_axes=robot.task.axes,
         transient=exp.output["transient"],
@@ -237,8 +245,6 @@ def run_controller(exp: Experiment, ctrl: Any, *, progress: bool = False) -> tup
         q_upper=robot.q_upper,
         joint_names=robot.joint_names,
     )
-    mt["wall_time"] = log.wall_time
-    return log, mt
 
 
 def run_experiment(
@@ -418,4 +424,12 @@ def _stage(on: bool, what: str):
     return lambda: print(f"nrftc: {what}: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
 
 
-__all__ = ["ExperimentResult", "RunDirExists", "format_report", "run_controller", "run_experiment", "summary_line"]
+__all__ = [
+    "ExperimentResult",
+    "RunDirExists",
+    "format_report",
+    "log_metrics",
+    "run_controller",
+    "run_experiment",
+    "summary_line",
+]

@@ -1,0 +1,409 @@
+r"""``nrftc hw run``: an experiment's controllers on a robot through the real-time loop, into a run directory.
+
+The run directory is the one ``nrftc run`` writes (its writers: :mod:`nrftc.experiment`, :mod:`nrftc.manifest`,
+:mod:`nrftc.report`, :mod:`nrftc.playback`): ``run.json``, ``config.yaml`` (``sim.T`` is the loop's
+duration), one ``<controller>.npz`` per controller run (the :class:`~nrftc.log.SimulationLog` layout: ``q``,
+``v`` as measured, ``tau`` the command written, ``tau_cmd`` the law's torque before the safety filter,
+``tau_applied`` what the robot reports it applied), ``metrics.json`` (the tracking metrics plus a ``loop``
+section per controller: :meth:`~nrftc.hw.timing.CycleStats.summary`), ``report.md`` (with a "Real-time loop"
+table) and ``playback.html``.
+
+The controllers run one after the other, each from the experiment's start (a hello resets the loopback plant);
+``controller`` picks one. A loop that safe-stops ends the run: no later controller runs, ``run.json`` says
+``failed`` with the reason (exit 1). SIGINT or SIGTERM safe-stop the loop, the files are written and
+``run.json`` says ``interrupted`` (exit 130 or 143).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import os
+import select
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._io import atomic_write_text
+from ..exceptions import ConfigError, Terminated
+from .loop import LoopResult, LoopRunner, LoopSettings
+from .safety import SafetyFilter, SafetyLimits
+from .timing import realtime
+from .wire import LoopbackRobot
+
+
+@dataclasses.dataclass
+class HwRunResult:
+    """What :func:`hw_run` produced.
+
+    Attributes:
+        run_dir: the run directory; status: the manifest's final status; message: why (failed, interrupted).
+        metrics: controller name -> metrics (with ``loop``); files: the files written.
+    """
+
+    run_dir: Path
+    status: str
+    message: str
+    metrics: dict[str, dict]
+    files: list[Path]
+
+
+def start_plant(config: str, overrides: Sequence[str], plant_args: Sequence[str] = (), timeout: float = 60.0):
+    """Start ``nrftc serve-plant CONFIG --port 0`` as a child process (its own session: a terminal's Ctrl-C
+    reaches only the loop); return ``(process, (host, port))`` once it says where it listens.
+
+    Raises:
+        RuntimeError: the process ended or said nothing within ``timeout`` [s].
+    """
+    cmd = [sys.executable, "-m", "nrftc", "serve-plant", str(config), "--port", "0", *plant_args]
+    for o in overrides:
+        cmd += ["--set", o]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, start_new_session=True)
+    end = time.monotonic() + timeout
+    assert proc.stdout is not None
+    while time.monotonic() < end:
+        ready, _, _ = select.select([proc.stdout], [], [], 0.2)
+        if ready:
+            line = proc.stdout.readline()
+            if "listening on" in line:
+                host, _, port = line.strip().rpartition(" ")[2].rpartition(":")
+                return proc, (host, int(port))
+            if not line and proc.poll() is not None:
+                break
+        elif proc.poll() is not None:
+            break
+    stop_plant(proc)
+    raise RuntimeError(f"the plant process (`{' '.join(cmd[2:])}`) did not start (exit code {proc.returncode})")
+
+
+def stop_plant(proc: subprocess.Popen | None) -> None:
+    """SIGTERM the plant process, then SIGKILL after 5 s; never raises."""
+    if proc is None or proc.poll() is not None:
+        return
+    with contextlib.suppress(OSError):
+        proc.terminate()
+    try:
+        proc.wait(5.0)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(OSError):
+            proc.kill()
+        proc.wait()
+    if proc.stdout is not None:
+        proc.stdout.close()
+
+
+def run_one(exp: Any, ctrl: Any, address: tuple[str, int], duration: float, limits: SafetyLimits,
+            settings: LoopSettings, timeout: float = 0.01, rt: bool = False) -> tuple[Any, LoopResult]:  # fmt: skip
+    """One controller through the loop on the loopback plant at ``address``; return ``(SimulationLog, LoopResult)``.
+
+    Args:
+        exp: the experiment; ctrl: one of ``exp.build_controllers()``; duration: the run's length [s].
+        limits, settings: the safety filter's and the loop's; timeout: the silence that stops the loop [s].
+        rt: SCHED_FIFO during the loop (:func:`~nrftc.hw.timing.realtime`).
+    """
+    from ..log import log_buffers
+
+    rb, sim = exp.robot, exp.sim
+    n = round(duration / sim.control_dt) + 1
+    ts = np.arange(n) * sim.control_dt
+    table = exp.reference_samples(ts)
+    robot = LoopbackRobot(address, rb.nq, rb.nv, rb.task.m, sim.control_dt, timeout=timeout)
+    effort = rb.effort_limit if sim.torque_limits is None else np.minimum(rb.effort_limit, sim.torque_limits)
+    safety = SafetyFilter(effort, rb.q_lower, rb.q_upper, rb.velocity_limit, sim.control_dt, limits)
+    _warm(exp, ctrl, table)
+    buf = log_buffers(n, rb.task.m, rb.nq, rb.nv)
+    runner = LoopRunner(robot, ctrl, safety, table, buf, settings)
+    wall0 = time.perf_counter()
+    with realtime(rt) as what:
+        result = runner.run()
+    wall = time.perf_counter() - wall0
+    if what:
+        result.extra["realtime"] = what
+    return _log(exp, ctrl, buf, runner, result, table, wall), result
+
+
+def _warm(exp: Any, ctrl: Any, table: Any) -> None:
+    """One compute before the loop (compiles or loads the kernels), then a reset: the loop's first cycle is hot."""
+    import pinocchio as pin
+
+    xd = table.xd[0] if table.R is None else pin.SE3(table.R[0], table.p[0])
+    ctrl.compute(0.0, exp.q0, exp.v0, xd, table.xd_dot[0], table.xd_ddot[0], f_ext=np.zeros(exp.robot.task.m))
+    ctrl.reset()
+
+
+def _log(exp: Any, ctrl: Any, buf: dict, runner: LoopRunner, result: LoopResult, table: Any, wall: float) -> Any:
+    """The :class:`~nrftc.log.SimulationLog` of the rows the loop wrote, with the columns that follow from them."""
+    from ..log import SimulationLog
+
+    end, task = result.rows, exp.robot.task
+    a: dict[str, Any] = {name: arr[:end] for name, arr in buf.items()}
+    idx = result.ref_index
+    rows = task.index
+    if task.rotational:
+        a["x"][:] = np.concatenate([a["p_ee"], runner.rot[:end]], axis=1)[:, rows]
+    else:
+        a["x"][:] = a["p_ee"][:, rows]
+    a["xd"][:], a["xd_dot"][:] = table.xd[idx], table.xd_dot[idx]
+    if table.p is not None:
+        a["p_des"][:] = table.p[idx]
+    else:
+        a["p_des"][:] = a["p_ee"]
+        a["p_des"][:, rows] = table.xd[idx]
+    a["q_meas"], a["v_meas"], a["f"] = a["q"].copy(), a["v"].copy(), a["f_meas"].copy()
+    # the robot reports the torque of the period before: row k's applied torque arrives with row k + 1
+    tap = a["tau_applied"]
+    if end > 1:
+        tap[:-1] = tap[1:].copy()
+    if end:
+        tap[-1] = a["tau"][-1]
+    trans = [i for i, ax in enumerate(task.axes) if not ax.startswith("r")]
+    on = np.any(a["f"] != 0.0, axis=1)
+    if trans and on.any():
+        world = np.array([("x", "y", "z").index(task.axes[i]) for i in trans])
+        a["f_world"][np.ix_(on, world)] = -exp.Kf * a["f"][on][:, trans]
+    status = "ok" if result.status == "ok" else "stopped"
+    return SimulationLog(controller=ctrl.name, status=status, message=result.reason, wall_time=wall, **a)
+
+
+def loop_section(result: LoopResult, sim_metrics: dict | None, mt: dict) -> dict[str, Any]:
+    """The ``loop`` section of a controller's metrics: the timing statistics, the stop, the simulated run's
+    ``rms_after`` and the ratio (loop / simulated) per axis when the simulation ran."""
+    out = dict(result.stats)
+    out["status"], out["reason"] = result.status, result.reason
+    out.update(result.extra)
+    if sim_metrics is not None and "rms_after" in mt:
+        out["sim_rms_after"] = list(sim_metrics["rms_after"])
+        out["rms_after_ratio"] = [
+            float(x / s) if s > 0 else None for x, s in zip(mt["rms_after"], sim_metrics["rms_after"])
+        ]
+    return out
+
+
+def loop_report(metrics: dict[str, dict], load: str) -> str:
+    """The report's "Real-time loop" section (markdown) from the ``loop`` sections of ``metrics``."""
+    lines = [
+        "",
+        "## Real-time loop",
+        "",
+        f"Machine load at the start (`uptime`): {load}.",
+        "",
+        "| controller | status | cycles [-] | missed deadlines [-] | missed share [-] | longest miss run [-] | "
+        "compute p50 / p99 / p99.9 / max [us] | period error p50 / p99 / p99.9 / max [us] | plant late / lost / "
+        "dropped [-] | RMS after / simulated [-] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, mt in metrics.items():
+        lp = mt.get("loop")
+        if not lp:
+            continue
+
+        def pct(d: dict) -> str:
+            return " / ".join(f"{d[k]:.1f}" for k in ("p50", "p99", "p99.9", "max"))
+
+        ratio = ", ".join("-" if r is None else f"{r:.3g}" for r in lp.get("rms_after_ratio", [])) or "-"
+        plant = f"{lp.get('plant_late_commands', '-')} / {lp.get('plant_lost_commands', '-')} / " + str(
+            lp.get("plant_dropped", "-")
+        )
+        lines.append(
+            f"| {name} | {lp['status']} | {lp['cycles']} | {lp['missed_deadlines']} | {lp['missed_fraction']:.4f} | "
+            f"{lp['longest_miss_run']} | {pct(lp['compute_us'])} | {pct(lp['period_error_us'])} | {plant} | {ratio} |"
+        )
+    stops = [f"- {name}: {mt['loop']['reason']}" for name, mt in metrics.items() if mt.get("loop", {}).get("reason")]
+    if stops:
+        lines += ["", "Safe stops:", "", *stops]
+    return "\n".join(lines) + "\n"
+
+
+def machine_load() -> str:
+    """The 1, 5, 15 min load averages and the core count, as one line."""
+    try:
+        one, five, fifteen = os.getloadavg()
+    except OSError:
+        return "unknown"
+    return f"load average {one:.2f}, {five:.2f}, {fifteen:.2f} on {os.cpu_count()} cores"
+
+
+def pick_controllers(exp: Any, name: str | None) -> list[Any]:
+    """The controllers to run: every one in config order, or the one named ``name``.
+
+    Raises:
+        ConfigError: no controller of that name (the message lists the names).
+    """
+    ctrls = exp.build_controllers()
+    if name is None:
+        return ctrls
+    chosen = [c for c in ctrls if c.name == name]
+    if not chosen:
+        raise ConfigError("--controller", name, f"one of the config's controllers {[c.name for c in ctrls]}")
+    return chosen
+
+
+def write_files(exp, run_dir, manifest, cfg_text, logs, metrics, failures, html, load) -> list[Path]:
+    """The run's files after the loops, each recorded in the manifest first (``nrftc run``'s writers)."""
+    from ..experiment import _writing
+    from ..report import format_report
+
+    files: list[Path] = []
+    rpath = run_dir / "report.md"
+    with _writing(rpath, manifest):
+        atomic_write_text(rpath, format_report(exp, metrics, failures) + loop_report(metrics, load))
+    files.append(rpath)
+    drawable = {k: v for k, v in logs.items() if len(v.t) >= 2}
+    if html and drawable:
+        from ..playback import export_html
+
+        hp = run_dir / "playback.html"
+        with _writing(hp, manifest):
+            export_html(exp.robot, drawable, hp, fps=exp.output["fps"])
+        files.append(hp)
+    from ..experiment import _to_builtin
+
+    mpath = run_dir / "metrics.json"
+    with _writing(mpath, manifest):
+        atomic_write_text(mpath, json.dumps(_to_builtin(metrics), indent=2) + "\n")
+    files.append(mpath)
+    return files
+
+
+Echo = Callable[[str], None]
+
+
+def hw_run(
+    config: str | os.PathLike,
+    *,
+    controller: str | None = None,
+    duration: float | None = None,
+    connect: tuple[str, int] | None = None,
+    out_dir: str | os.PathLike | None = None,
+    overrides: Sequence[str] = (),
+    force: bool = False,
+    html: bool | None = None,
+    limits: SafetyLimits | None = None,
+    settings: LoopSettings | None = None,
+    plant_args: Sequence[str] = (),
+    compare_sim: bool = True,
+    timeout: float = 0.01,
+    realtime: bool = False,
+    echo: Echo | None = None,
+) -> HwRunResult:
+    """Run an experiment's controllers through the real-time loop on the loopback plant; write the run directory.
+
+    Args:
+        config: the experiment YAML; controller: the one to run (None: every one, in order).
+        duration: the loop's length per controller [s] (None: the config's ``sim.T``).
+        connect: a running ``serve-plant``'s (host, port) (None: start one with ``plant_args``).
+        out_dir, overrides, force, html: as :func:`nrftc.run_experiment`'s.
+        limits, settings: the safety filter's and the loop's; timeout: the silence that safe-stops [s].
+        realtime: SCHED_FIFO for the loop (only while it runs) and the plant process started (``--realtime``).
+        compare_sim: also simulate each controller for the same duration and put its ``rms_after`` (and the ratio)
+            in the ``loop`` section.
+        echo: one-line progress messages (default: none).
+
+    Returns:
+        :class:`HwRunResult`. A signal (SIGINT, SIGTERM) is raised again after the files are written.
+    """
+    from ..config import load_experiment
+    from ..experiment import _to_builtin, make_run_dir
+    from ..manifest import RunManifest
+
+    say = echo or (lambda msg: None)
+    ov = list(overrides) + ([] if duration is None else [f"sim.T={duration!r}"])
+    exp = load_experiment(config, ov)
+    duration = float(exp.sim.T)
+    ctrls = pick_controllers(exp, controller)
+    limits, settings = limits or SafetyLimits(), settings or LoopSettings()
+    import yaml
+
+    cfg_text = yaml.safe_dump(_to_builtin(exp.resolved), sort_keys=False)
+    run_dir = make_run_dir(exp.name, out_dir, exp.output["dir"], force)
+    manifest = RunManifest.start(run_dir, exp.name, cfg_text)
+    load = machine_load()
+    proc = None
+    try:
+        if connect is None:
+            proc, connect = start_plant(str(config), ov, [*plant_args, *(["--realtime"] if realtime else [])])
+            say(f"plant process {proc.pid} on {connect[0]}:{connect[1]}")
+        status, why, metrics, files, interrupt = _loops(
+            exp, ctrls, connect, duration, limits, settings, timeout, realtime, compare_sim, run_dir, manifest,
+            cfg_text, html, load, say,
+        )  # fmt: skip
+    except BaseException as err:
+        if isinstance(err, KeyboardInterrupt):
+            status, why = "interrupted", "stopped by SIGINT"
+        elif isinstance(err, Terminated):
+            status, why = "interrupted", str(err)
+        else:
+            status, why = "failed", f"{type(err).__name__}: {err}"
+        with contextlib.suppress(OSError):
+            manifest.finish(status, why)
+        raise
+    finally:
+        stop_plant(proc)
+    manifest.finish(status, why)
+    files.append(manifest.path)
+    if interrupt is not None:
+        raise interrupt
+    return HwRunResult(run_dir, status, why, metrics, files)
+
+
+def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare_sim, run_dir, manifest, cfg_text,
+           html, load, say) -> tuple[str, str, dict, list[Path], BaseException | None]:  # fmt: skip
+    """Every controller's loop (each log written as it ends), then the other files; the final status and why."""
+    from ..experiment import _writing, log_metrics
+
+    files: list[Path] = []
+    cfg_path = run_dir / "config.yaml"
+    with _writing(cfg_path, manifest):
+        atomic_write_text(cfg_path, cfg_text)
+    files.append(cfg_path)
+    logs, metrics, failures = {}, {}, []
+    status, why, interrupt = "complete", "", None
+    sims = {c.name: c for c in exp.build_controllers()} if compare_sim else {}
+    for ctrl in ctrls:
+        say(f"{ctrl.name}: running the loop for {duration:g} s")
+        log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt)
+        logs[ctrl.name] = log
+        p = run_dir / f"{ctrl.name}.npz"
+        with _writing(p, manifest):
+            log.save(p)
+        files.append(p)
+        manifest.controller_done(ctrl.name, log.status)
+        mt = log_metrics(exp, log) if len(log.t) else {"status": log.status}
+        mt["wall_time"] = log.wall_time
+        sim_mt = log_metrics(exp, exp.simulate(sims[ctrl.name])) if ctrl.name in sims and len(log.t) else None
+        mt["loop"] = loop_section(res, sim_mt, mt)
+        metrics[ctrl.name] = mt
+        say(_summary(ctrl.name, mt))
+        if res.interrupt is not None:
+            status, why, interrupt = "interrupted", res.reason, res.interrupt
+            break
+        if res.status != "ok":
+            status, why = "failed", f"{ctrl.name}: safe stop: {res.reason}"
+            failures.append(why)
+            break
+    files += write_files(exp, run_dir, manifest, cfg_text, logs, metrics, failures, html is not False, load)
+    return status, why, metrics, files, interrupt
+
+
+def _summary(name: str, mt: dict) -> str:
+    """One line per controller: the stop or the tracking, the missed deadlines, the p99 period error."""
+    lp = mt["loop"]
+    head = f"{name}: {lp['status']}" + (f" ({lp['reason']})" if lp["reason"] else "")
+    track = ""
+    if "rms_after" in mt:
+        track = "; RMS after the transient " + ", ".join(f"{v:.3g}" for v in mt["rms_after"])
+        if "rms_after_ratio" in lp:
+            track += " (x " + ", ".join("-" if r is None else f"{r:.3g}" for r in lp["rms_after_ratio"]) + " simulated)"
+    return (
+        f"{head}{track}; {lp['missed_deadlines']} of {lp['ticks']} deadlines missed; period error p99 "
+        f"{lp['period_error_us']['p99']:.1f} us; compute p99 {lp['compute_us']['p99']:.1f} us"
+    )
+
+
+__all__ = ["HwRunResult", "hw_run", "loop_report", "loop_section", "run_one", "start_plant", "stop_plant"]

@@ -1,0 +1,265 @@
+r"""The loopback plant's UDP protocol (``nrftc serve-plant``) and :class:`LoopbackRobot`, its client.
+
+Every datagram starts with a 4-byte magic and a ``uint16`` protocol version (:data:`VERSION`); all fields are
+little-endian, arrays are ``float64``. Sizes: nq, nv (the arm), m (the task dimension).
+
+=========  ===========================  ==========================================================================
+datagram   direction                    layout
+=========  ===========================  ==========================================================================
+hello      loop -> plant                ``<4sHHIII``: ``b"NRFH"``, version, flags (0), nq, nv, m
+welcome    plant -> loop                ``<4sHHIII``: ``b"NRFW"``, version, flags (0), the plant's nq, nv, m
+state      plant -> loop, every tick    ``<4sHHIIIIqd``: ``b"NRFS"``, version, status, seq, late, lost, dropped,
+                                        t_ns, t; then q (nq), v (nv), tau_measured (nv), f (m)
+command    loop -> plant                ``<4sHHIIqq``: ``b"NRFC"``, version, flags, seq, 0, t_ns, echo_ns;
+                                        then tau (nv)
+=========  ===========================  ==========================================================================
+
+A hello (re)starts the plant: its state is reset to the experiment's start, its tick counter to 0, and it
+streams states to the hello's sender. ``seq`` of a state counts the plant's ticks since then; ``t`` [s] is its
+simulated time (``seq * period``); ``t_ns`` its ``time.monotonic_ns()`` at sending; ``status`` is
+:data:`~nrftc.hw.interface.STATUS_OK`, ``STATUS_WATCHDOG`` or ``STATUS_STOPPED``; ``late``, ``lost`` and
+``dropped`` are the plant's counts so far (commands that came after their tick, commands never received,
+datagrams its fault injector dropped). A command answers the state whose ``seq`` it carries (``echo_ns`` is
+that state's ``t_ns``); ``flags`` bit 0 (:data:`FLAG_STOP`) ends the session.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import select
+import socket
+import struct
+import time
+
+import numpy as np
+
+from .interface import STATUS_OK, RobotSilent, State
+
+VERSION = 1
+HELLO = struct.Struct("<4sHHIII")
+STATE = struct.Struct("<4sHHIIIIqd")
+COMMAND = struct.Struct("<4sHHIIqq")
+MAGIC_HELLO, MAGIC_WELCOME, MAGIC_STATE, MAGIC_COMMAND = b"NRFH", b"NRFW", b"NRFS", b"NRFC"
+#: command flag: end the session (the plant goes back to waiting for a hello, holding zero torque plus damping)
+FLAG_STOP = 1
+
+_now = time.monotonic_ns
+
+
+class ProtocolError(ValueError):
+    """A datagram of the wrong size, magic or version, or a plant of other sizes than the controller's."""
+
+
+class StateCodec:
+    """A state datagram's buffer with array views: fill the views, then :meth:`pack` the header.
+
+    Args:
+        nq, nv, m: the sizes.
+
+    Attributes:
+        buf: the datagram (``STATE.size + 8 (nq + 2 nv + m)`` bytes); q (nq,), v (nv,), tau (nv,), f (m,): views.
+    """
+
+    def __init__(self, nq: int, nv: int, m: int):
+        self.nq, self.nv, self.m = nq, nv, m
+        self.size = STATE.size + 8 * (nq + 2 * nv + m)
+        self.buf = bytearray(self.size)
+        o = STATE.size
+        self.q = np.frombuffer(self.buf, "<f8", nq, o)
+        self.v = np.frombuffer(self.buf, "<f8", nv, o + 8 * nq)
+        self.tau = np.frombuffer(self.buf, "<f8", nv, o + 8 * (nq + nv))
+        self.f = np.frombuffer(self.buf, "<f8", m, o + 8 * (nq + 2 * nv))
+
+    def pack(self, status: int, seq: int, late: int, lost: int, dropped: int, t_ns: int, t: float) -> bytearray:
+        """Write the header (the arrays are already in place); return :attr:`buf`."""
+        STATE.pack_into(self.buf, 0, MAGIC_STATE, VERSION, status, seq, late, lost, dropped, t_ns, t)
+        return self.buf
+
+    def header(self, nbytes: int) -> tuple:
+        """The received header ``(magic, version, status, seq, late, lost, dropped, t_ns, t)``.
+
+        Raises:
+            ProtocolError: a datagram of another size, magic or version.
+        """
+        if nbytes != self.size:
+            raise ProtocolError(f"state datagram of {nbytes} bytes: expected {self.size}")
+        head = STATE.unpack_from(self.buf, 0)
+        if head[0] != MAGIC_STATE or head[1] != VERSION:
+            raise ProtocolError(f"not a version {VERSION} state datagram (magic {head[0]!r}, version {head[1]})")
+        return head
+
+
+class CommandCodec:
+    """A command datagram's buffer with its torque view (nv,) :attr:`tau`."""
+
+    def __init__(self, nv: int):
+        self.nv = nv
+        self.size = COMMAND.size + 8 * nv
+        self.buf = bytearray(self.size)
+        self.tau = np.frombuffer(self.buf, "<f8", nv, COMMAND.size)
+
+    def pack(self, flags: int, seq: int, t_ns: int, echo_ns: int) -> bytearray:
+        """Write the header (the torque is already in :attr:`tau`); return :attr:`buf`."""
+        COMMAND.pack_into(self.buf, 0, MAGIC_COMMAND, VERSION, flags, seq, 0, t_ns, echo_ns)
+        return self.buf
+
+
+def parse_address(text: str, allow_remote: bool = False) -> tuple[str, int]:
+    """``HOST:PORT`` -> (host, port); only loopback hosts unless ``allow_remote``.
+
+    Raises:
+        ValueError: not HOST:PORT, a port outside 1..65535, or a host that is not a loopback address.
+    """
+    host, sep, port_s = text.rpartition(":")
+    if not sep or not host or not port_s.isdigit() or not 0 < int(port_s) < 65536:
+        raise ValueError(f"--connect {text!r}: expected HOST:PORT with a port in 1..65535")
+    try:
+        addr = socket.gethostbyname(host)
+    except OSError as err:
+        raise ValueError(f"--connect {text!r}: unknown host ({err})") from err
+    if not allow_remote and not addr.startswith("127."):
+        raise ValueError(f"--connect {text!r}: {addr} is not a loopback address (pass --allow-remote to use it)")
+    return addr, int(port_s)
+
+
+class LoopbackRobot:
+    """:class:`~nrftc.hw.interface.RobotInterface` on the ``serve-plant`` protocol (the plant owns the clock).
+
+    Args:
+        address: the plant's (host, port).
+        nq, nv, m: the controller's sizes (checked against the plant's welcome).
+        period: the control period [s].
+        timeout: how long :meth:`read` waits for a new state before :class:`RobotSilent` [s].
+        connect_timeout: how long :meth:`connect` waits for the welcome and the first state [s].
+    """
+
+    owns_clock = True
+
+    def __init__(
+        self,
+        address: tuple[str, int],
+        nq: int,
+        nv: int,
+        m: int,
+        period: float,
+        timeout: float = 0.01,
+        connect_timeout: float = 10.0,
+    ):
+        self.address = address
+        self.nq, self.nv, self.m = nq, nv, m
+        self.period = float(period)
+        self.timeout_ms = max(1, round(timeout * 1e3))
+        self.connect_timeout = float(connect_timeout)
+        self.rx = StateCodec(nq, nv, m)
+        self.tx = CommandCodec(nv)
+        self.state = State(0.0, self.rx.q, self.rx.v, self.rx.tau, STATUS_OK, 0, self.rx.f, 0)
+        self.plant_counts = (0, 0, 0)  # the plant's (late, lost, dropped) from the newest state
+        self.bad = 0  # datagrams of another size or magic (ignored)
+        self._echo = 0
+        self._sock: socket.socket | None = None
+        self._poll = select.poll()
+        self._mv = memoryview(self.rx.buf)
+
+    def connect(self) -> State:
+        """Say hello until the plant welcomes; check its sizes; return the first state.
+
+        Raises:
+            RobotSilent: no welcome (or no first state) within ``connect_timeout``.
+            ProtocolError: the plant's nq, nv, m differ from the controller's.
+        """
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.connect(self.address)
+        sock.setblocking(False)
+        self._sock = sock
+        self._poll.register(sock, select.POLLIN)
+        hello = HELLO.pack(MAGIC_HELLO, VERSION, 0, self.nq, self.nv, self.m)
+        end = time.monotonic() + self.connect_timeout
+        reply = bytearray(64)
+        while time.monotonic() < end:
+            with contextlib.suppress(ConnectionRefusedError):  # the plant not bound yet: retry
+                sock.send(hello)
+            if self._poll.poll(100):
+                try:
+                    n = sock.recv_into(reply)
+                except (BlockingIOError, ConnectionRefusedError):
+                    continue
+                if n == HELLO.size and reply[:4] == MAGIC_WELCOME:
+                    _, version, _, nq, nv, m = HELLO.unpack_from(reply)
+                    if (nq, nv, m) != (self.nq, self.nv, self.m) or version != VERSION:
+                        raise ProtocolError(
+                            f"the plant has nq, nv, m = {nq}, {nv}, {m} (protocol {version}); the controller "
+                            f"{self.nq}, {self.nv}, {self.m} (protocol {VERSION}): is it serving the same config?"
+                        )
+                    saved, self.timeout_ms = self.timeout_ms, max(1, round(1e3 * (end - time.monotonic())))
+                    try:
+                        return self.read()
+                    finally:
+                        self.timeout_ms = saved
+        raise RobotSilent(self.connect_timeout, f"no welcome from the plant at {self.address[0]}:{self.address[1]}")
+
+    def read(self) -> State:
+        """Wait for the next state (at most the timeout), take the newest queued one; return :attr:`state`.
+
+        Raises:
+            RobotSilent: no state datagram within the timeout.
+        """
+        sock, rx = self._sock, self.rx
+        assert sock is not None, "connect() first"
+        got = 0
+        if self._poll.poll(self.timeout_ms):
+            while True:  # drain: the newest state wins (older ones are stale)
+                try:
+                    n = sock.recv_into(rx.buf)
+                except (BlockingIOError, InterruptedError):
+                    break
+                except ConnectionRefusedError:  # ICMP port unreachable: the plant is gone
+                    break
+                if n == rx.size and self._mv[:4] == MAGIC_STATE:
+                    got = n
+                else:
+                    self.bad += 1
+        if not got:
+            raise RobotSilent(self.timeout_ms * 1e-3, "no state from the plant")
+        now = _now()
+        _, _, status, seq, late, lost, dropped, t_ns, t = rx.header(got)
+        st = self.state
+        st.t, st.status, st.seq, st.received_ns = t, status, seq, now
+        self.plant_counts = (late, lost, dropped)
+        self._echo = t_ns
+        return st
+
+    def write(self, tau: np.ndarray) -> None:
+        """Send tau (nv,) [N m] as the answer to the last state read."""
+        tx = self.tx
+        tx.tau[:] = tau
+        tx.pack(0, self.state.seq, _now(), self._echo)
+        with contextlib.suppress(ConnectionRefusedError, BlockingIOError):  # a dead plant: read() will say so
+            self._sock.send(tx.buf)  # type: ignore[union-attr]
+
+    def stop(self) -> None:
+        """Send the stop flag (three times: UDP may drop one) and close the socket; never raises."""
+        sock = self._sock
+        if sock is None:
+            return
+        self.tx.tau[:] = 0.0
+        for _ in range(3):
+            with contextlib.suppress(OSError):
+                sock.send(self.tx.pack(FLAG_STOP, self.state.seq, _now(), self._echo))
+        with contextlib.suppress(OSError, KeyError, ValueError):
+            self._poll.unregister(sock)
+        sock.close()
+        self._sock = None
+
+
+__all__ = [
+    "COMMAND",
+    "FLAG_STOP",
+    "HELLO",
+    "STATE",
+    "VERSION",
+    "CommandCodec",
+    "LoopbackRobot",
+    "ProtocolError",
+    "StateCodec",
+    "parse_address",
+]
