@@ -7,6 +7,7 @@ SIGINT/SIGTERM exit 130/143 after the safe stop with every file written (``inter
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..exceptions import EXIT_BAD_INPUT, EXIT_RUN_FAILED
@@ -52,10 +53,31 @@ def add_parsers(sub: Any) -> None:
 
 
 def _fault_args(p: Any, prefix: str = "") -> None:
+    p.add_argument(
+        "--plugin", action="append", default=[], metavar="FILE.py",
+        help="run this Python file first (it registers your plug-ins: a law, a trajectory); repeatable",
+    )  # fmt: skip
     p.add_argument("--drop", type=float, default=0.0, help=f"{prefix}drop each datagram with this probability")
     p.add_argument("--delay-ms", type=float, default=0.0, help=f"{prefix}delay every state by this many ms")
     p.add_argument("--seed", type=int, default=0, help=f"{prefix}the fault injector's seed (default 0)")
     p.add_argument("--watchdog-ms", type=float, default=50.0, help=f"{prefix}the plant's watchdog [ms] (default 50)")
+
+
+def load_plugins(files: list[str]) -> None:
+    """Run each ``--plugin`` file (its ``register_*`` calls make its names usable in the config).
+
+    Raises:
+        ValueError: a file that does not exist or fails to run (the message names it and the error).
+    """
+    import runpy
+
+    for f in files:
+        if not Path(f).is_file():
+            raise ValueError(f"--plugin {f}: no such file")
+        try:
+            runpy.run_path(f, run_name="nrftc_plugin")
+        except Exception as err:
+            raise ValueError(f"--plugin {f}: {type(err).__name__}: {err}") from err
 
 
 def _bad(msg: str) -> int:
@@ -70,6 +92,7 @@ def cmd_serve_plant(args: Any) -> int:
 
     try:
         faults = FaultSettings(args.drop, args.delay_ms, args.seed, args.watchdog_ms / 1e3)
+        load_plugins(args.plugin)
     except ValueError as err:
         return _bad(str(err))
     if not 0 <= args.port < 65536:
@@ -105,10 +128,13 @@ def cmd_hw(args: Any) -> int:
         from .plant_server import FaultSettings
 
         FaultSettings(args.drop, args.delay_ms, args.seed, args.watchdog_ms / 1e3)  # checked here, used by the plant
+        load_plugins(args.plugin)
     except ValueError as err:
         return _bad(str(err))
     plant_args = ["--drop", repr(args.drop), "--delay-ms", repr(args.delay_ms), "--seed", str(args.seed)]
-    plant_args += ["--watchdog-ms", repr(args.watchdog_ms)] + (["--realtime"] if args.realtime else [])
+    plant_args += ["--watchdog-ms", repr(args.watchdog_ms)]
+    for f in args.plugin:
+        plant_args += ["--plugin", str(Path(f).resolve())] + (["--realtime"] if args.realtime else [])
     echo = (lambda msg: None) if args.quiet else (lambda msg: print(msg, flush=True))
     try:
         result = hw_run(

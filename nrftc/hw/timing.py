@@ -101,7 +101,7 @@ class CycleStats:
         self._last_start = 0
 
     def record(self, start_ns: int, compute_ns: int, end_ns: int, deadline_ns: int, lost: int = 0) -> int:
-        """Record one cycle; return the current run of consecutive misses.
+        """Record one cycle; return the run of consecutive misses up to it (the lost samples before it included).
 
         Args:
             start_ns: when the cycle began (its state arrived, or the pacer woke) [ns].
@@ -117,18 +117,21 @@ class CycleStats:
             self.overrun_ns[k] = over if over > 0 else 0
         self._last_start = start_ns
         self.n = k + 1
+        if over <= 0 and not lost:
+            self.run = 0
+            return 0
+        run = self.run
         if lost:
             self.lost += lost
             self.missed += lost
-            self.run += lost
+            run += lost
         if over > 0:
             self.missed += 1
-            self.run += 1
-        elif not lost:
-            self.run = 0
-        if self.run > self.longest_run:
-            self.longest_run = self.run
-        return self.run
+            run += 1
+        if run > self.longest_run:
+            self.longest_run = run
+        self.run = run if over > 0 else 0  # an on-time cycle ends the run (after the lost samples before it)
+        return run
 
     def summary(self) -> dict[str, Any]:
         """The run's statistics (JSON-ready).
