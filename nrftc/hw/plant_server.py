@@ -63,23 +63,6 @@ class FaultSettings:
             raise ValueError(f"watchdog = {self.watchdog!r} s, damping = {self.damping!r}: expected > 0 and >= 0")
 
 
-def make_backend(exp: Experiment, plant: Any) -> Any:
-    """The plant backend the experiment's config names (``plant.engine``; Pinocchio when it names none)."""
-    from ..engines import ENGINES, EngineContext
-
-    engine = getattr(exp, "engine", None)
-    if engine is None:
-        spec = (exp.resolved.get("plant") or {}).get("engine") or {"type": "pinocchio"}
-        cls, params = ENGINES.split(spec, "plant.engine")
-        rb = exp.robot
-        ctx = EngineContext(
-            exp.plant_model, rb.ee_frame, rb.task.m, exp.sim.dt, exp.sim.control_dt, exp.sim.integrator, rb,
-            exp.resolved.get("scene"),
-        )  # fmt: skip
-        engine = cls(params, "plant.engine", ctx)
-    return engine.backend(plant, exp.sim)
-
-
 class PlantServer:
     """One experiment's plant served on UDP (see the module docstring).
 
@@ -145,13 +128,12 @@ class PlantServer:
         """Reset the plant, then tick until a stop command (or a new hello restarts it)."""
         exp, f = self.exp, self.faults
         plant = exp.make_plant()
-        backend = make_backend(exp, plant)
+        backend = exp.make_backend(plant)  # the engine the config's plant.engine names (Pinocchio by default)
         backend.reset(exp.q0, exp.v0, 0.0)
-        sensing, actuation = plant.sensing, plant.actuation
-        if sensing is not None:
-            sensing.reset(exp.q0, exp.v0)
-        if actuation is not None:
-            actuation.reset(self.period, exp.sim.torque_limits)
+        from ..plant.path import SignalPath
+
+        path = SignalPath(plant.sensing, plant.actuation, exp.sim.torque_limits)  # what simulate() puts around it
+        path.reset(exp.q0, exp.v0, self.period)
         sub, dt = exp.sim.substeps, exp.sim.dt
         tau_cmd, tau = np.zeros(self.nv), np.zeros(self.nv)
         c = {"ticks": 0, "on_time": 0, "late": 0, "dropped": 0, "watchdog_ticks": 0, "bad": 0}
@@ -179,7 +161,7 @@ class PlantServer:
                     status = STATUS_WATCHDOG
                     c["watchdog_ticks"] += 1
                 else:
-                    tau[:] = tau_cmd if actuation is None else actuation.apply(tau_cmd)
+                    tau[:] = path.command(tau_cmd)[0]  # actuation chain (delay, clamp, lag) or the bare clamp
                 if not diverged:
                     backend.apply(tau)
                     for _ in range(sub):
@@ -187,7 +169,7 @@ class PlantServer:
                     diverged = not (vv <= exp.sim.v_max**2)
                 if diverged:
                     status = STATUS_STOPPED
-            self._send_state(plant, backend, sensing, tau, status, seq, peer, delayed, delay_ns, c)
+            self._send_state(plant, backend, path, tau, status, seq, peer, delayed, delay_ns, c)
             c["ticks"] = seq = seq + 1
             pacer.wait()
 
@@ -222,14 +204,12 @@ class PlantServer:
                 got = True
         return got, stop, None
 
-    def _send_state(self, plant, backend, sensing, tau, status, seq, peer, delayed, delay_ns, c) -> None:
+    def _send_state(self, plant, backend, path, tau, status, seq, peer, delayed, delay_ns, c) -> None:
         """Fill and send (or drop, or queue for the delay) the state of tick ``seq``; flush due delayed states."""
         tx = self.tx
         q, v = backend.state()
         t = seq * self.period
-        fh = plant.force(t, q, v)
-        if sensing is not None:
-            q, v, fh = sensing.measure(q, v, fh)
+        q, v, fh = path.measure(q, v, plant.force(t, q, v))  # the sensing chain: what the encoders report
         tx.q[:], tx.v[:], tx.tau[:] = q, v, tau
         tx.f[:] = 0.0 if fh is None else fh
         lost = max(0, seq - 1 - c["on_time"] - c["late"]) if seq else 0
@@ -277,4 +257,4 @@ def serve_plant(exp: Experiment, host: str, port: int, faults: FaultSettings, re
     return 0
 
 
-__all__ = ["FaultSettings", "PlantServer", "make_backend", "serve_plant"]
+__all__ = ["FaultSettings", "PlantServer", "serve_plant"]
