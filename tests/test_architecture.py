@@ -60,6 +60,13 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "nrftc.simulation",
             "nrftc.log",
             "nrftc.metrics",
+            # the real-time loop's pieces (issue 21): no config, no outputs
+            "nrftc.hw.interface",
+            "nrftc.hw.safety",
+            "nrftc.hw.timing",
+            "nrftc.hw.wire",
+            "nrftc.hw.loop",
+            "nrftc.hw.plant_server",
         ),
     ),
     (
@@ -77,7 +84,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         ),
     ),
     ("outputs", ("nrftc.plots", "nrftc.report", "nrftc.playback", "nrftc.meshcat_playback")),
-    ("runs", ("nrftc.experiment", "nrftc.scorecard", "nrftc.sweep", "nrftc.tune")),
+    ("runs", ("nrftc.experiment", "nrftc.scorecard", "nrftc.sweep", "nrftc.tune", "nrftc.hw")),
     ("interface", ("nrftc.cli", "nrftc.__main__", "nrftc")),
 )
 

@@ -164,8 +164,9 @@ class PlantServer:
                     tau[:] = path.command(tau_cmd)[0]  # actuation chain (delay, clamp, lag) or the bare clamp
                 if not diverged:
                     backend.apply(tau)
-                    for _ in range(sub):
-                        vv = backend.advance(dt)
+                    t0 = (seq - 1) * self.period  # the control grid's times, as simulate() gives them
+                    for j in range(sub):
+                        vv = backend.advance(dt, t0 + j * dt)
                     diverged = not (vv <= exp.sim.v_max**2)
                 if diverged:
                     status = STATUS_STOPPED

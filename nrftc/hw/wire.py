@@ -131,6 +131,9 @@ class LoopbackRobot:
         period: the control period [s].
         timeout: how long :meth:`read` waits for a new state before :class:`RobotSilent` [s].
         connect_timeout: how long :meth:`connect` waits for the welcome and the first state [s].
+        spin: how long before and after a state is due :meth:`read` polls without sleeping [s] (0, the default:
+            always block in ``poll``; on a loaded machine without real-time priority, blocking measured better: a
+            process that sleeps is woken first by the kernel's fair scheduler).
     """
 
     owns_clock = True
@@ -144,11 +147,14 @@ class LoopbackRobot:
         period: float,
         timeout: float = 0.01,
         connect_timeout: float = 10.0,
+        spin: float = 0.0,
     ):
         self.address = address
         self.nq, self.nv, self.m = nq, nv, m
         self.period = float(period)
-        self.timeout_ms = max(1, round(timeout * 1e3))
+        self.timeout_ns = round(timeout * 1e9)
+        self.period_ns = round(period * 1e9)
+        self.spin_ns = round(spin * 1e9)
         self.connect_timeout = float(connect_timeout)
         self.rx = StateCodec(nq, nv, m)
         self.tx = CommandCodec(nv)
@@ -190,36 +196,41 @@ class LoopbackRobot:
                             f"the plant has nq, nv, m = {nq}, {nv}, {m} (protocol {version}); the controller "
                             f"{self.nq}, {self.nv}, {self.m} (protocol {VERSION}): is it serving the same config?"
                         )
-                    saved, self.timeout_ms = self.timeout_ms, max(1, round(1e3 * (end - time.monotonic())))
+                    saved, self.timeout_ns = self.timeout_ns, round(1e9 * max(0.0, end - time.monotonic()))
                     try:
                         return self.read()
                     finally:
-                        self.timeout_ms = saved
+                        self.timeout_ns = saved
         raise RobotSilent(self.connect_timeout, f"no welcome from the plant at {self.address[0]}:{self.address[1]}")
 
     def read(self) -> State:
         """Wait for the next state (at most the timeout), take the newest queued one; return :attr:`state`.
+
+        It sleeps until ``spin`` before the state is due (the last one's arrival plus a period), then polls without
+        blocking until ``spin`` after it (a process already running sees the datagram at once; a sleeping one
+        waits for the scheduler), then blocks in ``poll`` until the timeout.
 
         Raises:
             RobotSilent: no state datagram within the timeout.
         """
         sock, rx = self._sock, self.rx
         assert sock is not None, "connect() first"
+        now = _now()
+        end = now + self.timeout_ns
+        due = self.state.received_ns + self.period_ns
+        spin = self.spin_ns
+        if spin and self.state.received_ns and due - spin > now:
+            time.sleep((due - spin - now) * 1e-9)
         got = 0
-        if self._poll.poll(self.timeout_ms):
-            while True:  # drain: the newest state wins (older ones are stale)
-                try:
-                    n = sock.recv_into(rx.buf)
-                except (BlockingIOError, InterruptedError):
-                    break
-                except ConnectionRefusedError:  # ICMP port unreachable: the plant is gone
-                    break
-                if n == rx.size and self._mv[:4] == MAGIC_STATE:
-                    got = n
-                else:
-                    self.bad += 1
-        if not got:
-            raise RobotSilent(self.timeout_ms * 1e-3, "no state from the plant")
+        while True:
+            got = self._drain(sock, rx)
+            if got:
+                break
+            now = _now()
+            if now >= end:
+                raise RobotSilent(self.timeout_ns * 1e-9, "no state from the plant")
+            if not (spin and now < due + spin):
+                self._poll.poll(max(1, (end - now) // 1_000_000))
         now = _now()
         _, _, status, seq, late, lost, dropped, t_ns, t = rx.header(got)
         st = self.state
@@ -227,6 +238,21 @@ class LoopbackRobot:
         self.plant_counts = (late, lost, dropped)
         self._echo = t_ns
         return st
+
+    def _drain(self, sock: socket.socket, rx: StateCodec) -> int:
+        """Receive every queued datagram (the newest state wins: older ones are stale); its size, or 0."""
+        got = 0
+        while True:
+            try:
+                n = sock.recv_into(rx.buf)
+            except (BlockingIOError, InterruptedError):
+                return got
+            except ConnectionRefusedError:  # ICMP port unreachable: the plant is gone
+                return got
+            if n == rx.size and self._mv[:4] == MAGIC_STATE:
+                got = n
+            else:
+                self.bad += 1
 
     def write(self, tau: np.ndarray) -> None:
         """Send tau (nv,) [N m] as the answer to the last state read."""
