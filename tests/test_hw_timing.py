@@ -5,8 +5,6 @@ No timing bound is asserted here (timing goals are measured by ``nrftc hw run`` 
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -53,17 +51,51 @@ def test_percentiles():
     assert percentiles(np.zeros(0)) == {"p50": 0.0, "p99": 0.0, "p99.9": 0.0, "max": 0.0}
 
 
-def test_pacer_deadlines_are_absolute_and_overruns_skip():
-    pacer = Pacer(2e-3, spin=0.0)
+class FakeClock:
+    """``time.monotonic_ns`` and ``time.sleep`` of a clock that moves only when slept on (or advanced)."""
+
+    def __init__(self):
+        self.now = 10 * MS
+        self.slept: list[int] = []
+
+    def monotonic_ns(self) -> int:
+        self.now += 1_000  # every reading costs 1 us (the spin ends)
+        return self.now
+
+    def sleep(self, s: float) -> None:
+        self.slept.append(round(s * 1e9))
+        self.now += round(s * 1e9)
+
+
+@pytest.fixture
+def clock(monkeypatch):
+    import nrftc.hw.timing as timing
+
+    c = FakeClock()
+    monkeypatch.setattr(timing, "_now", c.monotonic_ns)
+    monkeypatch.setattr(timing.time, "sleep", c.sleep)
+    return c
+
+
+def test_pacer_deadlines_are_absolute_sleep_then_spin(clock):
+    pacer = Pacer(1e-3, spin=200e-6)
     first = pacer.start()
-    t = pacer.wait()
-    assert t >= first
-    assert pacer.deadline_ns == first + pacer.period_ns  # start + 2 periods: not "now + period"
-    time.sleep(0.011)  # more than 5 periods late
+    for k in range(1, 4):
+        woke = pacer.wait()
+        assert first + (k - 1) * MS <= woke < first + (k - 1) * MS + 10_000  # returned at its deadline
+        assert pacer.deadline_ns == first + k * MS  # start + k periods: not "now + period"
+        assert clock.slept[-1] <= MS - 200_000  # slept until the spin window, then spun
+    assert pacer.skipped == 0
+
+
+def test_pacer_skips_the_deadlines_an_overrun_passed(clock):
+    pacer = Pacer(1e-3, spin=0.0)
+    first = pacer.start()
     pacer.wait()
-    assert pacer.skipped >= 4
-    assert pacer.deadline_ns > time.monotonic_ns()
-    assert (pacer.deadline_ns - first) % pacer.period_ns == 0
+    clock.now += 5 * MS + 300_000  # a cycle of 5.3 ms
+    pacer.wait()
+    assert pacer.skipped == 4  # the deadline at +1 ms is served late (wait returns at once), +2 .. +5 ms skipped
+    assert pacer.deadline_ns > clock.now and (pacer.deadline_ns - first) % MS == 0
 
 
 def test_pacer_refuses_a_bad_period():
