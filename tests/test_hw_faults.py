@@ -1,7 +1,8 @@
 """The faults of issue 21, each against a real ``nrftc serve-plant`` process (and ``nrftc hw run`` as a process).
 
-A killed plant, dropped and delayed datagrams, a NaN from a user law, a stalled law, SIGTERM; plus a clean run's
-run directory. Durations are short (0.5-3 s of loop); every process is killed in a finalizer, even on failure.
+A killed plant, dropped and delayed datagrams, a NaN from a user law, a stalled law, SIGTERM and SIGINT; plus a
+clean run's run directory. Durations are short (1-3 s of loop); every process is killed in a finalizer, even on
+failure.
 Ports: the plant binds port 0 and prints the one it got.
 """
 
@@ -193,14 +194,15 @@ def test_a_stalled_law_counts_overruns_and_aborts(procs, tmp_path):
     assert loop["longest_miss_run"] >= 20 and loop["overrun_us"]["max"] > 3000.0
 
 
-def test_sigterm_safe_stops_and_writes_everything(procs, tmp_path):
+@pytest.mark.parametrize(("sig", "code_expected"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_stop_signal_safe_stops_and_writes_everything(procs, tmp_path, sig, code_expected):
     run = tmp_path / "run"
     p = hw(procs, run, CONFIG, "--controller", "NRFTC", "--duration", "20")
     wait_line(p, "running the loop", 120)
     time.sleep(0.5)
-    p.send_signal(signal.SIGTERM)
+    p.send_signal(sig)
     code, text = finish(p, 60)
-    assert code == 143, text
+    assert code == code_expected, text
     m = manifest(run)
     assert m["status"] == "interrupted"
     assert (run / "metrics.json").is_file() and (run / "report.md").is_file()
