@@ -148,7 +148,7 @@ def test_a_killed_plant_is_detected_and_the_loop_stops(procs, tmp_path):
     port = start_plant(procs)
     run = tmp_path / "run"
     p = hw(procs, run, CONFIG, "--controller", "NRFTC", "--duration", "20", "--connect", f"127.0.0.1:{port}")
-    wait_line(p, "running the loop", 120)
+    wait_line(p, "the loop is running", 120)
     time.sleep(0.5)
     procs[0].kill()  # the plant: SIGKILL, no goodbye
     code, text = finish(p, 60)
@@ -198,7 +198,7 @@ def test_a_stalled_law_counts_overruns_and_aborts(procs, tmp_path):
 def test_a_stop_signal_safe_stops_and_writes_everything(procs, tmp_path, sig, code_expected):
     run = tmp_path / "run"
     p = hw(procs, run, CONFIG, "--controller", "NRFTC", "--duration", "20")
-    wait_line(p, "running the loop", 120)
+    wait_line(p, "the loop is running", 120)
     time.sleep(0.5)
     p.send_signal(sig)
     code, text = finish(p, 60)

@@ -108,8 +108,11 @@ class LoopRunner:
         self._tau = np.zeros(nv)
         self._state: Any = None  # the newest state read (the safe stop starts from its velocity)
 
-    def run(self) -> LoopResult:
+    def run(self, on_connect: Any = None) -> LoopResult:
         """Connect, run up to N cycles, safe-stop; never raises once connected (see :attr:`LoopResult.interrupt`).
+
+        Args:
+            on_connect: called with the first state once connected, before the first cycle (e.g. a progress line).
 
         Raises:
             RobotSilent, ProtocolError: from :meth:`~nrftc.hw.interface.RobotInterface.connect` (nothing commanded).
@@ -130,6 +133,8 @@ class LoopRunner:
             raise
         self.safety.reset(state.tau_measured)
         try:
+            if on_connect is not None:
+                on_connect(state)
             rows, reason = self._cycles(state)
         except RobotSilent as err:
             rows, reason = self.stats.n, f"robot silent: {err}"

@@ -37,6 +37,8 @@ from .safety import SafetyFilter, SafetyLimits
 from .timing import realtime
 from .wire import LoopbackRobot
 
+Echo = Callable[[str], None]
+
 
 @dataclasses.dataclass
 class HwRunResult:
@@ -99,13 +101,14 @@ def stop_plant(proc: subprocess.Popen | None) -> None:
 
 
 def run_one(exp: Any, ctrl: Any, address: tuple[str, int], duration: float, limits: SafetyLimits,
-            settings: LoopSettings, timeout: float = 0.01, rt: bool = False) -> tuple[Any, LoopResult]:  # fmt: skip
+            settings: LoopSettings, timeout: float = 0.01, rt: bool = False,
+            say: Echo | None = None) -> tuple[Any, LoopResult]:  # fmt: skip
     """One controller through the loop on the loopback plant at ``address``; return ``(SimulationLog, LoopResult)``.
 
     Args:
         exp: the experiment; ctrl: one of ``exp.build_controllers()``; duration: the run's length [s].
         limits, settings: the safety filter's and the loop's; timeout: the silence that stops the loop [s].
-        rt: SCHED_FIFO during the loop (:func:`~nrftc.hw.timing.realtime`).
+        rt: SCHED_FIFO during the loop (:func:`~nrftc.hw.timing.realtime`); say: a one-line message once connected.
     """
     from ..log import log_buffers
 
@@ -121,7 +124,7 @@ def run_one(exp: Any, ctrl: Any, address: tuple[str, int], duration: float, limi
     runner = LoopRunner(robot, ctrl, safety, table, buf, settings)
     wall0 = time.perf_counter()
     with realtime(rt) as what:
-        result = runner.run()
+        result = runner.run(None if say is None else lambda st: say(f"{ctrl.name}: connected, the loop is running"))
     wall = time.perf_counter() - wall0
     if what:
         result.extra["realtime"] = what
@@ -271,9 +274,6 @@ def write_files(exp, run_dir, manifest, cfg_text, logs, metrics, failures, html,
     return files
 
 
-Echo = Callable[[str], None]
-
-
 def hw_run(
     config: str | os.PathLike,
     *,
@@ -367,7 +367,7 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
     sims = {c.name: c for c in exp.build_controllers()} if compare_sim else {}
     for ctrl in ctrls:
         say(f"{ctrl.name}: running the loop for {duration:g} s")
-        log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt)
+        log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt, say)
         logs[ctrl.name] = log
         p = run_dir / f"{ctrl.name}.npz"
         with _writing(p, manifest):
