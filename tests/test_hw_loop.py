@@ -25,11 +25,12 @@ class FakeRobot:
     owns_clock = True
     nq, nv = NQ, NV
 
-    def __init__(self, period=1e-3, silent_at=None, on_read=None, real_time=True):
+    def __init__(self, period=1e-3, silent_at=None, on_read=None, real_time=True, frozen_at=None):
         self.period = period
         self.silent_at = silent_at
         self.on_read = on_read
         self.real_time = real_time
+        self.frozen_at = frozen_at  # from this read on, the same sample again and again
         self.state = State(0.0, np.zeros(NQ), np.full(NV, 0.5), np.zeros(NV), STATUS_OK, 0, np.zeros(M), 0)
         self.written: list[np.ndarray] = []
         self.keep = False
@@ -47,6 +48,9 @@ class FakeRobot:
         if self.silent_at is not None and self.reads >= self.silent_at:
             raise RobotSilent(0.01, "no state")
         st = self.state
+        if self.frozen_at is not None and self.reads >= self.frozen_at:
+            st.received_ns = time.monotonic_ns()
+            return st
         if self.real_time:
             time.sleep(self.period / 4)
             st.seq = max(st.seq + 1, (time.monotonic_ns() - self.t0) // round(self.period * 1e9))
@@ -131,6 +135,15 @@ def test_a_silent_robot_safe_stops():
     robot = FakeRobot(real_time=False, silent_at=20)
     res = runner(robot, StubLaw(), n=50).run()
     assert res.status == "stopped" and res.reason.startswith("robot silent") and res.rows == 20  # connect + 19 reads
+    assert robot.stopped == 1
+
+
+def test_the_watchdog_stops_a_host_paced_loop_whose_state_stops_changing():
+    robot = FakeRobot(real_time=False, frozen_at=30)
+    robot.owns_clock = False  # the host paces (Pacer) and read() returns at once, fresh or not
+    res = runner(robot, StubLaw(), n=200, settings=LoopSettings(watchdog=0.01)).run()
+    assert res.status == "stopped" and "has not changed for" in res.reason
+    assert 30 < res.rows <= 30 + 12  # at most 10 ms at (at least) 1 ms per cycle, then the stop
     assert robot.stopped == 1
 
 

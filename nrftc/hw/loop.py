@@ -42,14 +42,19 @@ class LoopSettings:
     Attributes:
         abort_after: consecutive missed deadlines that abort the run (libfranka aborts after 20 lost packets).
         spin: the host pacer's spin window [s] (robots that do not own the clock).
+        watchdog: the longest time [s] the robot's state may stay the same (its ``seq`` unchanged) before a safe stop
+            (a robot that owns the clock raises :class:`~nrftc.hw.interface.RobotSilent` from ``read`` itself).
     """
 
     abort_after: int = 20
     spin: float = 200e-6
+    watchdog: float = 0.01
 
     def __post_init__(self) -> None:
         if not (isinstance(self.abort_after, int) and self.abort_after >= 1):
             raise ValueError(f"--abort-after {self.abort_after!r}: expected an integer >= 1")
+        if not (self.watchdog > 0):
+            raise ValueError(f"watchdog = {self.watchdog!r}: expected a number of seconds > 0")
 
 
 @dataclass
@@ -179,6 +184,7 @@ class LoopRunner:
             SE3, log3 = pin.SE3, pin.log3
         f_none = np.zeros(len(XD[0]))
         last_seq = state.seq - 1
+        watchdog_ns, fresh_ns = round(self.settings.watchdog * 1e9), _now()
         for k in range(n):
             if k:
                 if pacer is not None:
@@ -188,6 +194,13 @@ class LoopRunner:
             start = state.received_ns or _now()
             seq = state.seq
             lost = seq - last_seq - 1 if seq > last_seq else 0
+            if seq != last_seq:
+                fresh_ns = start
+            elif start - fresh_ns > watchdog_ns:  # the watchdog: the same sample for too long
+                return (
+                    k,
+                    f"the robot's state has not changed for {(start - fresh_ns) / 1e6:.1f} ms at t = {state.t:.3f} s",
+                )
             last_seq = seq
             if seq >= n_ref:
                 return k, ""  # the reference (the run's duration) is over

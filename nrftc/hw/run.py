@@ -367,7 +367,12 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
     sims = {c.name: c for c in exp.build_controllers()} if compare_sim else {}
     for ctrl in ctrls:
         say(f"{ctrl.name}: running the loop for {duration:g} s")
-        log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt, say)
+        try:
+            log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt, say)
+        except (KeyboardInterrupt, Terminated) as err:  # before the loop started: nothing commanded, no log
+            status, interrupt = "interrupted", err
+            why = "stopped by SIGINT" if isinstance(err, KeyboardInterrupt) else str(err)
+            break
         logs[ctrl.name] = log
         p = run_dir / f"{ctrl.name}.npz"
         with _writing(p, manifest):
