@@ -363,7 +363,8 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
         atomic_write_text(cfg_path, cfg_text)
     files.append(cfg_path)
     logs, metrics, failures = {}, {}, []
-    status, why, interrupt = "complete", "", None
+    status, why = "complete", ""
+    interrupt: BaseException | None = None
     sims = {c.name: c for c in exp.build_controllers()} if compare_sim else {}
     for ctrl in ctrls:
         say(f"{ctrl.name}: running the loop for {duration:g} s")
