@@ -214,3 +214,15 @@ def test_bad_options_are_one_line_and_exit_2(tmp_path):
         r = subprocess.run(nrftc("hw", "run", CONFIG, *args), capture_output=True, text=True, env=ENV, timeout=120)
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.count("\n") == 1 and r.stderr.startswith("nrftc: error:"), r.stderr
+
+
+def test_the_plant_senses_with_its_encoders(procs, tmp_path):
+    """configs/paper_realistic.yaml: the states on the wire are the encoder's (q a multiple of its resolution)."""
+    run = tmp_path / "run"
+    config = ROOT / "configs" / "paper_realistic.yaml"
+    args = ("--controller", "NRFTC-continuous", "--duration", "0.5", "--timeout-ms", "200")
+    code, text = finish(hw(procs, run, config, *args))
+    assert code == 0, text
+    q = SimulationLog.load(run / "NRFTC-continuous.npz").q
+    steps = q / 1.5e-5
+    assert len(q) > 100 and abs(steps - steps.round()).max() < 1e-6
