@@ -6,6 +6,7 @@ SIGINT/SIGTERM exit 130/143 after the safe stop with every file written (``inter
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 from typing import Any
@@ -47,7 +48,11 @@ def add_parsers(sub: Any) -> None:
     r.add_argument("--damping", type=float, default=5.0, help="the safe stop's damping D [N m s/rad] (default 5)")
     r.add_argument("--quiet", action="store_true", help="print only errors and the run directory")
     r.add_argument(
-        "--realtime", action="store_true", help="SCHED_FIFO for the loop and the plant process it starts (privileged)"
+        "--realtime",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="SCHED_FIFO for the loop (while it runs) and the plant process it starts, as libfranka asks for by "
+        "default; refused without the privilege (a warning, normal priority). --no-realtime: never ask",
     )
     _fault_args(r, "passed to the plant process it starts: ")
 
@@ -134,7 +139,7 @@ def cmd_hw(args: Any) -> int:
     plant_args = ["--drop", repr(args.drop), "--delay-ms", repr(args.delay_ms), "--seed", str(args.seed)]
     plant_args += ["--watchdog-ms", repr(args.watchdog_ms)]
     for f in args.plugin:
-        plant_args += ["--plugin", str(Path(f).resolve())] + (["--realtime"] if args.realtime else [])
+        plant_args += ["--plugin", str(Path(f).resolve())]
     echo = (lambda msg: None) if args.quiet else (lambda msg: print(msg, flush=True))
     try:
         result = hw_run(

@@ -124,6 +124,8 @@ def run_one(exp: Any, ctrl: Any, address: tuple[str, int], duration: float, limi
     runner = LoopRunner(robot, ctrl, safety, table, buf, settings)
     wall0 = time.perf_counter()
     with realtime(rt) as what:
+        if what and say is not None:
+            say(f"{ctrl.name}: {what}")
         result = runner.run(None if say is None else lambda st: say(f"{ctrl.name}: connected, the loop is running"))
     wall = time.perf_counter() - wall0
     if what:
