@@ -226,3 +226,36 @@ def test_the_plant_senses_with_its_encoders(procs, tmp_path):
     q = SimulationLog.load(run / "NRFTC-continuous.npz").q
     steps = q / 1.5e-5
     assert len(q) > 100 and abs(steps - steps.round()).max() < 1e-6
+
+
+def test_the_plant_refuses_other_sizes_and_serves_the_next_client(procs):
+    """A hello of other sizes starts no session; a matching one does; its stop ends the plant's last session."""
+    from nrftc.hw.wire import LoopbackRobot, ProtocolError
+
+    port = start_plant(procs, CONFIG, "--sessions", "1")
+    wrong = LoopbackRobot(("127.0.0.1", port), 3, 3, 3, 1e-3, connect_timeout=30.0)
+    with pytest.raises(ProtocolError, match="nq, nv, m = 2, 2, 2"):
+        wrong.connect()
+    right = LoopbackRobot(("127.0.0.1", port), 2, 2, 2, 1e-3, timeout=0.5, connect_timeout=30.0)
+    st = right.connect()
+    assert st.seq == 0 and st.q.shape == (2,)
+    right.write([0.0, 0.0])
+    assert right.read().seq >= 1
+    right.stop()
+    assert procs[0].wait(10) == 0  # the one session ended with the stop: the plant exits
+
+
+def test_a_client_gone_without_a_goodbye_ends_its_session(procs):
+    """The plant's watchdog damps, and 2 s without any command end the session (here its last: it exits 0)."""
+    from nrftc.hw.wire import LoopbackRobot
+
+    port = start_plant(procs, CONFIG, "--sessions", "1")
+    ghost = LoopbackRobot(("127.0.0.1", port), 2, 2, 2, 1e-3, timeout=0.5, connect_timeout=30.0)
+    ghost.connect()
+    t0 = time.monotonic()
+    time.sleep(0.2)
+    st = ghost.read()
+    assert st.status == 1  # STATUS_WATCHDOG: 50 ms without a command, zero torque plus damping
+    ghost._sock.close()  # no stop command: a killed loop
+    assert procs[0].wait(15) == 0
+    assert time.monotonic() - t0 >= 2.0

@@ -46,6 +46,7 @@ class FaultSettings:
         seed: the injector's seed.
         watchdog: time [s] without a command after which the plant applies zero torque plus damping.
         damping: the watchdog's damping d [N m s/rad].
+        idle: time [s] without a command after which the session ends (the plant waits for a new hello).
     """
 
     drop: float = 0.0
@@ -53,14 +54,18 @@ class FaultSettings:
     seed: int = 0
     watchdog: float = 0.05
     damping: float = 5.0
+    idle: float = 2.0
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.drop < 1.0):
             raise ValueError(f"--drop {self.drop!r}: expected a probability in [0, 1)")
         if not (self.delay_ms >= 0 and math.isfinite(self.delay_ms)):
             raise ValueError(f"--delay-ms {self.delay_ms!r}: expected a finite number >= 0 [ms]")
-        if not (self.watchdog > 0 and self.damping >= 0):
-            raise ValueError(f"watchdog = {self.watchdog!r} s, damping = {self.damping!r}: expected > 0 and >= 0")
+        if not (self.watchdog > 0 and self.damping >= 0 and self.idle > self.watchdog):
+            raise ValueError(
+                f"--watchdog-ms {self.watchdog * 1e3!r}, damping {self.damping!r}, idle {self.idle!r} s: expected a "
+                "watchdog > 0, a damping >= 0 and an idle time longer than the watchdog"
+            )
 
 
 class PlantServer:
@@ -117,8 +122,15 @@ class PlantServer:
                 n, peer = self.sock.recvfrom_into(self.rx)
                 if n == HELLO.size and self.rx[:4] == MAGIC_HELLO:
                     self._welcome(peer)
-                    return peer
+                    if self._fits():
+                        return peer
         return None
+
+    def _fits(self) -> bool:
+        """Whether the hello in :attr:`rx` names this plant's protocol and sizes (else the welcome says them and
+        no session starts: the client reports the mismatch)."""
+        _, version, _, nq, nv, m = HELLO.unpack_from(self.rx)
+        return (version, nq, nv, m) == (VERSION, self.nq, self.nv, self.m)
 
     def _welcome(self, peer: Any) -> None:
         with contextlib.suppress(OSError):
@@ -141,6 +153,7 @@ class PlantServer:
         delayed: collections.deque = collections.deque()
         delay_ns = round(f.delay_ms * 1e6)
         watchdog_ns, last_cmd = round(f.watchdog * 1e9), _now()
+        idle_ns = round(f.idle * 1e9)
         status, seq, diverged = STATUS_OK, 0, False
         pacer = Pacer(self.period, spin=100e-6)
         pacer.start()
@@ -149,12 +162,16 @@ class PlantServer:
                 got, stop, restart = self._commands(seq, tau_cmd, c)
                 if restart is not None:
                     self._welcome(restart)
-                    return self._session(restart)
+                    if self._fits():
+                        return self._session(restart)
                 if stop:
                     return
                 now = _now()
                 if got:
                     last_cmd = now
+                elif now - last_cmd > idle_ns:  # the client is gone: back to waiting for a hello
+                    c["abandoned"] = 1
+                    return
                 status = STATUS_OK
                 if now - last_cmd > watchdog_ns:  # no command for too long: zero torque plus damping
                     np.multiply(backend.state()[1], -f.damping, out=tau)

@@ -15,8 +15,10 @@ command    loop -> plant                ``<4sHHIIqq``: ``b"NRFC"``, version, fla
 =========  ===========================  ==========================================================================
 
 A hello (re)starts the plant: its state is reset to the experiment's start, its tick counter to 0, and it
-streams states to the hello's sender. ``seq`` of a state counts the plant's ticks since then; ``t`` [s] is its
-simulated time (``seq * period``); ``t_ns`` its ``time.monotonic_ns()`` at sending; ``status`` is
+streams states to the hello's sender; a hello of other sizes or another version gets the welcome (the plant's
+sizes) and starts nothing. A session ends on a stop command, a new hello, or 2 s without any command.
+``seq`` of a state counts the plant's ticks since the hello; ``t`` [s] is its simulated time (``seq * period``);
+``t_ns`` its ``time.monotonic_ns()`` at sending; ``status`` is
 :data:`~nrftc.hw.interface.STATUS_OK`, ``STATUS_WATCHDOG`` or ``STATUS_STOPPED``; ``late``, ``lost`` and
 ``dropped`` are the plant's counts so far (commands that came after their tick, commands never received,
 datagrams its fault injector dropped). A command answers the state whose ``seq`` it carries (``echo_ns`` is
@@ -192,6 +194,7 @@ class LoopbackRobot:
                 if n == HELLO.size and reply[:4] == MAGIC_WELCOME:
                     _, version, _, nq, nv, m = HELLO.unpack_from(reply)
                     if (nq, nv, m) != (self.nq, self.nv, self.m) or version != VERSION:
+                        self.stop()
                         raise ProtocolError(
                             f"the plant has nq, nv, m = {nq}, {nv}, {m} (protocol {version}); the controller "
                             f"{self.nq}, {self.nv}, {self.m} (protocol {VERSION}): is it serving the same config?"
