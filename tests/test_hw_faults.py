@@ -22,6 +22,8 @@ import yaml
 
 from nrftc.log import SimulationLog
 
+pytestmark = pytest.mark.slow  # end-to-end: processes, a few seconds each
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "paper_table2.yaml"
 ENV = {**os.environ, "NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
