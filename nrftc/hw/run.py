@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_text
+from .._io import atomic_write_text, md_text
 from ..exceptions import ConfigError, Terminated
 from .loop import LoopResult, LoopRunner, LoopSettings
 from .safety import SafetyFilter, SafetyLimits
@@ -216,10 +216,20 @@ def loop_report(metrics: dict[str, dict], load: str) -> str:
             lp.get("plant_dropped", "-")
         )
         lines.append(
-            f"| {name} | {lp['status']} | {lp['cycles']} | {lp['missed_deadlines']} | {lp['missed_fraction']:.4f} | "
-            f"{lp['longest_miss_run']} | {pct(lp['compute_us'])} | {pct(lp['period_error_us'])} | {plant} | {ratio} |"
+            f"| {md_text(name)} | {lp['status']} | {lp['cycles']} | {lp['missed_deadlines']} | "
+            f"{lp['missed_fraction']:.4f} | {lp['longest_miss_run']} | {pct(lp['compute_us'])} | "
+            f"{pct(lp['period_error_us'])} | {plant} | {ratio} |"
         )
-    stops = [f"- {name}: {mt['loop']['reason']}" for name, mt in metrics.items() if mt.get("loop", {}).get("reason")]
+    lines += [
+        "",
+        "Missed deadlines: cycles whose command was written more than a period after their state arrived, plus the "
+        "plant's samples the loop never saw (missed share: over cycles + those). Period error: |interval between "
+        "consecutive states - period|. Plant late / lost / dropped: commands after their tick, never received, dropped "
+        "by the fault injector. Torque-saturated steps (above) count the safety filter's clamp and rate limit "
+        "(docs/hardware.md).",
+    ]
+    stops = [f"- {md_text(name)}: {md_text(mt['loop']['reason'])}" for name, mt in metrics.items()
+             if mt.get("loop", {}).get("reason")]  # fmt: skip
     if stops:
         lines += ["", "Safe stops:", "", *stops]
     return "\n".join(lines) + "\n"
