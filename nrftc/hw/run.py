@@ -397,7 +397,7 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
         sim_mt = log_metrics(exp, exp.simulate(sims[ctrl.name])) if ctrl.name in sims and len(log.t) else None
         mt["loop"] = loop_section(res, sim_mt, mt)
         metrics[ctrl.name] = mt
-        say(_summary(ctrl.name, mt))
+        say(_summary(ctrl.name, mt, list(exp.robot.task.axes)))
         if res.interrupt is not None:
             status, why, interrupt = "interrupted", res.reason, res.interrupt
             break
@@ -409,15 +409,23 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
     return status, why, metrics, files, interrupt
 
 
-def _summary(name: str, mt: dict) -> str:
-    """One line per controller: the stop or the tracking, the missed deadlines, the p99 period error."""
+def _summary(name: str, mt: dict, axes: Sequence[str]) -> str:
+    """One line per controller: the stop or the tracking per task axis (with units, and loop / simulated), the
+    missed deadlines, the p99 period error and compute time."""
+    from ..report import axis_unit
+
     lp = mt["loop"]
     head = f"{name}: {lp['status']}" + (f" ({lp['reason']})" if lp["reason"] else "")
     track = ""
     if "rms_after" in mt:
-        track = "; RMS after the transient " + ", ".join(f"{v:.3g}" for v in mt["rms_after"])
+        track = "; RMS after the transient " + ", ".join(
+            f"{a}={v:.3g} {axis_unit(a)}" for a, v in zip(axes, mt["rms_after"], strict=True)
+        )
         if "rms_after_ratio" in lp:
-            track += " (x " + ", ".join("-" if r is None else f"{r:.3g}" for r in lp["rms_after_ratio"]) + " simulated)"
+            ratios = ", ".join(
+                f"{a}=" + ("-" if r is None else f"{r:.3g}") for a, r in zip(axes, lp["rms_after_ratio"], strict=True)
+            )
+            track += f" (loop / simulated: {ratios})"
     return (
         f"{head}{track}; {lp['missed_deadlines']} of {lp['ticks']} deadlines missed; period error p99 "
         f"{lp['period_error_us']['p99']:.1f} us; compute p99 {lp['compute_us']['p99']:.1f} us"
