@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import nrftc.kernels
 from nrftc.config import load_experiment
 from nrftc.engines.mjcf import Geom, MjcfOptions, contact_bits, joint_maps, mjcf_from_model
 from nrftc.exceptions import ConfigError, URDFError
@@ -92,12 +93,16 @@ def _paper_plant_and_state(seed: int):
     return exp, plant, q, v, tau
 
 
+@pytest.mark.parametrize("compiled", [True, False])  # the stage kernels, or nrftc.integrators.rk4 in Python
 @pytest.mark.parametrize("t0", [0.5, 4.25])  # before and after the human force starts (t_on 4 s)
-def test_one_rk4_step_matches_the_pinocchio_backend(t0):
+def test_rk4_steps_match_the_pinocchio_backend(t0, compiled):
     """Same RK4 (nrftc's), external torque per stage: the two backends agree to rounding over 50 steps."""
     exp, plant, q, v, tau = _paper_plant_and_state(1)
     engine = MujocoEngine({}, context=None)
     mj = engine.backend(plant, exp.sim)
+    assert (mj._fast is not None) == nrftc.kernels.jit_enabled()
+    if not compiled:
+        mj._fast = None
     pn = PinocchioBackend(exp.make_plant(), exp.sim.dt, "rk4")
     for b in (mj, pn):
         b.reset(q, v, t0)

@@ -164,6 +164,17 @@ def contact_bits(group: str, options: MjcfOptions) -> tuple[int, int]:
     return 1, (2 if options.arm_scene else 0) | (1 if options.arm_arm else 0)
 
 
+def _flags(contact: bool, frictionloss: bool, damping: bool) -> str:
+    """The ``<flag>`` element: what the plant does not use is off (the constraint solver without contacts
+    or frictionloss, passive forces without damping; sensors, actuation and equality constraints always)."""
+    on = {True: "enable", False: "disable"}
+    return (
+        f'<flag contact="{on[contact]}" limit="disable" frictionloss="{on[frictionloss]}" '
+        f'constraint="{on[contact or frictionloss]}" damper="{on[damping]}" spring="disable" sensor="disable" '
+        'actuation="disable" equality="disable"/>'
+    )
+
+
 def mjcf_from_model(model: pin.Model, options: MjcfOptions, name: str = "nrftc") -> str:
     """The MJCF text of ``model`` (see the module docstring) with ``options``' geoms and joint terms.
 
@@ -211,8 +222,7 @@ def mjcf_from_model(model: pin.Model, options: MjcfOptions, name: str = "nrftc")
     world = [f"    {x}" for x in by_joint.get(0, [])]
     for c in children.get(0, []):
         world += body(c, 2)
-    contact = "enable" if options.geoms else "disable"
-    flags = f'<flag contact="{contact}" limit="disable" frictionloss="{"enable" if floss.any() else "disable"}"/>'
+    flags = _flags(bool(options.geoms), bool(floss.any()), bool(damping.any()))
     gravity = _f(model.gravity.linear)
     return "\n".join(
         [

@@ -56,7 +56,7 @@ def import_mujoco() -> Any:
 
 
 class Contact(NamedTuple):
-    """The contacts at one state: net force (3,) [N] on the arm (world axes), active count n, deepest penetration [m]."""
+    """The contacts at one state: net force (3,) [N] on the arm (world axes), count n, deepest penetration [m]."""
 
     force: np.ndarray
     n: int
@@ -108,7 +108,13 @@ class MujocoBackend:
         self._arm = np.asarray(mj_model.geom_bodyid) > 0  # (ngeom,): geoms on the arm's bodies (the scene's: world)
         self._contacts = mj_model.ngeom > 0 and not (mj_model.opt.disableflags & self._mj.mjtDisableBit.mjDSBL_CONTACT)
         self._q, self._v = np.zeros(self.nq), np.zeros(self.nv)
+        self._q2, self._v2 = np.zeros(self.nq), np.zeros(self.nv)
         self._tau = np.zeros(self.nv)
+        self._fast = None
+        if native is None and integrator == "rk4":
+            from .mjstep import make_mujoco_rk4
+
+            self._fast = make_mujoco_rk4(plant, self._mj, mj_model, self.data, self._first_stage)
         self._f6 = np.zeros(6)
         self._stage = 0
         self.contact = NO_CONTACT
@@ -116,7 +122,7 @@ class MujocoBackend:
     # --- state -----------------------------------------------------------------------------------
     def reset(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> None:
         """Set the state (q (nq,), v (nv,)) at time t [s]; the held torque becomes zero."""
-        self._q, self._v = np.array(q, dtype=float), np.array(v, dtype=float)
+        self._q[:], self._v[:] = q, v
         self._tau[:] = 0.0
         self.t = float(t)
         self.contact = NO_CONTACT
@@ -169,13 +175,24 @@ class MujocoBackend:
         """One plant step of length dt [s] from time ``t`` (None: :attr:`t`); returns ``v.v`` [rad^2/s^2] or NaN."""
         t0 = self.t if t is None else t
         self._stage = 0
+        if self._fast is not None:
+            q, v, q2, v2 = self._q, self._v, self._q2, self._v2
+            vv = self._fast(t0, q, v, self._tau, q2, v2, dt)
+            self._q, self._v, self._q2, self._v2 = q2, v2, q, v
+            self.t = t0 + dt
+            return vv
         if self.native is None:
-            q, v = self._step(self.acceleration, self._integrate, t0, self._q, self._v, dt)
+            qn, vn = self._step(self.acceleration, self._integrate, t0, self._q, self._v, dt)
         else:
-            q, v = self._native_step(t0, dt)
-        self._q, self._v = q, v
+            qn, vn = self._native_step(t0, dt)
+        self._q[:], self._v[:] = qn, vn
         self.t = t0 + dt
-        return float(v @ v) if math.isfinite(float(q @ q)) else math.nan
+        return float(vn @ vn) if math.isfinite(float(qn @ qn)) else math.nan
+
+    def _first_stage(self) -> None:
+        """After a step's first ``mj_forward`` (the step's start state): read the contacts there."""
+        if self._contacts:
+            self.contact = self._read_contacts()
 
     def _native_step(self, t0: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """``mj_step`` with the external torque of the step's start held over the step."""
