@@ -15,6 +15,10 @@ import numpy as np
 __all__ = ["LOG_LAYOUT", "LogColumn", "SimulationLog", "log_buffers"]
 
 
+#: a :attr:`LogColumn.fallback` meaning "zeros": a log without the column reads it as zeros
+ZEROS = "0"
+
+
 @dataclass(frozen=True)
 class LogColumn:
     """One array of the log: its name, per-sample shape, dtype, unit and meaning.
@@ -26,7 +30,8 @@ class LogColumn:
         dtype: ``float`` or ``bool``.
         unit: the unit, in the brackets' convention of the docs ("" for none).
         doc: what it holds.
-        fallback: for a column added later, the column an older ``.npz`` without it is read as ("": none).
+        fallback: for a column added later, the column an older ``.npz`` without it is read as ("": none;
+            :data:`ZEROS`: zeros, and the column is optional in :class:`SimulationLog`'s constructor).
     """
 
     name: str
@@ -93,6 +98,20 @@ class SimulationLog:
     tau_applied: np.ndarray = field(
         metadata=_column(("nv",), "N m, N", "torque the plant got (delay, clamp, lag, rate limit)", fallback="tau")
     )
+    # the plant engine's contacts (plant.engine: mujoco with a scene), zero for an engine without contacts;
+    # optional (None: zeros) so that logs made before them, and by callers that do not know them, still load
+    contact_force: np.ndarray = field(
+        default=None,  # type: ignore[assignment]
+        metadata=_column((3,), "N", "net contact force on the arm, world frame (0: no contact)", fallback=ZEROS),
+    )
+    contacts: np.ndarray = field(
+        default=None,  # type: ignore[assignment]
+        metadata=_column((), "", "number of active contacts", fallback=ZEROS),
+    )
+    contact_depth: np.ndarray = field(
+        default=None,  # type: ignore[assignment]
+        metadata=_column((), "m", "deepest contact penetration (0: none)", fallback=ZEROS),
+    )
     status: str = "ok"
     message: str = ""
     wall_time: float = 0.0
@@ -100,6 +119,12 @@ class SimulationLog:
 
     #: the array names, in :data:`LOG_LAYOUT` order (the ``.npz`` keys besides status, message, controller)
     ARRAYS: ClassVar[tuple[str, ...]] = ()
+
+    def __post_init__(self) -> None:
+        n = len(self.t)
+        for c in LOG_LAYOUT_OPTIONAL:
+            if getattr(self, c.name) is None:
+                setattr(self, c.name, np.zeros(c.array_shape(n, {}), dtype=c.dtype))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The arrays by name (what ``<controller>.npz`` holds)."""
@@ -122,7 +147,11 @@ class SimulationLog:
     def load(cls, path: Any) -> SimulationLog:
         """Read a log written by :meth:`save`."""
         with np.load(path) as z:
-            kw = {c.name: z[c.name if c.name in z.files or not c.fallback else c.fallback] for c in LOG_LAYOUT}
+            kw = {
+                c.name: z[c.name if c.name in z.files or not c.fallback else c.fallback]
+                for c in LOG_LAYOUT
+                if c.name in z.files or c.fallback != ZEROS
+            }
             return cls(controller=str(z["controller"]), status=str(z["status"]), message=str(z["message"]), **kw)
 
 
@@ -131,6 +160,8 @@ LOG_LAYOUT: tuple[LogColumn, ...] = tuple(
     LogColumn(f.name, *f.metadata["log"]) for f in fields(SimulationLog) if "log" in f.metadata
 )
 SimulationLog.ARRAYS = tuple(c.name for c in LOG_LAYOUT)
+#: the columns a log may lack (zeros then): those whose fallback is :data:`ZEROS`
+LOG_LAYOUT_OPTIONAL: tuple[LogColumn, ...] = tuple(c for c in LOG_LAYOUT if c.fallback == ZEROS)
 
 
 def log_buffers(n: int, m: int, nq: int, nv: int) -> dict[str, np.ndarray]:

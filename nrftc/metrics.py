@@ -35,6 +35,9 @@ the run), joint position limit checks (``joint_limit_violations``: steps with
 any joint outside its URDF limits; ``worst_joint`` and its excess), and for
 tasks with rotational axes ``position_error_max_after`` [m] and
 ``orientation_error_max_after`` [rad] (norms over the translational/rotational axes).
+A run that touched anything (the MuJoCo engine with a ``scene``) also has ``contact``
+(:func:`contact_metrics`): the contact force's ``peak_force`` [N] and ``impulse`` [N s], the
+``steps`` in contact, the ``first`` contact's time [s] and the ``max_depth`` of penetration [m].
 """
 
 from __future__ import annotations
@@ -149,6 +152,25 @@ def after_label(transient: float, whole_run: bool, T: float | None = None) -> st
     return f"over the whole run ({length}shorter than the {transient:g} s transient)"
 
 
+def contact_metrics(log) -> dict[str, Any] | None:
+    """The contact force's peak [N] and impulse [N s] (trapezoid of ``|F|`` over t), the steps in contact, the
+    first contact's time [s] and the deepest penetration [m]; None for a run without any contact."""
+    counts = getattr(log, "contacts", None)
+    if counts is None or not np.any(counts):
+        return None
+    t = log.t
+    F = np.linalg.norm(log.contact_force, axis=1)
+    on = counts > 0
+    impulse = float(np.sum(0.5 * (F[1:] + F[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
+    return {
+        "peak_force": float(F.max()),
+        "impulse": impulse,
+        "steps": int(np.count_nonzero(on)),
+        "first": float(t[np.argmax(on)]),
+        "max_depth": float(np.max(log.contact_depth)),
+    }
+
+
 def compute_metrics(
     log,
     *,
@@ -213,6 +235,9 @@ def compute_metrics(
     out["torque_saturated_steps"] = int(np.count_nonzero(log.saturated))
     out["regularized_steps"] = int(np.count_nonzero(log.regularized))
     out["sigma_min"] = float(np.min(log.sigma_min))
+    contact = contact_metrics(log)
+    if contact is not None:
+        out["contact"] = contact
     rot = [i for i, a in enumerate(task_axes) if a.startswith("r")]
     lin = [i for i, a in enumerate(task_axes) if not a.startswith("r")]
     if rot:

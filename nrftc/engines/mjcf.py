@@ -195,10 +195,14 @@ def mjcf_from_model(model: pin.Model, options: MjcfOptions, name: str = "nrftc")
         by_joint.setdefault(g.joint, []).append(_geom_xml(g, contact_bits(g.group, options)))
         if g.kind == "mesh":
             assets.append(f'<mesh name="{g.name}_mesh" file={quoteattr(g.mesh)} scale="{_f(g.scale)}"/>')
+    seen: dict[str, int] = {}
     for f in model.frames:
         if f.name == "universe":
             continue
-        line = f'<site name={quoteattr(f.name)} {_pose(f.placement)} size="0.005"/>'
+        # a frame name Pinocchio holds twice (a link and its fixed joint) keeps its first frame's site
+        seen[f.name] = seen.get(f.name, 0) + 1
+        site = f.name if seen[f.name] == 1 else f"{f.name}#{seen[f.name]}"
+        line = f'<site name={quoteattr(site)} {_pose(f.placement)} size="0.005"/>'
         by_joint.setdefault(int(f.parentJoint), []).append(line)
     children: dict[int, list[int]] = {}
     for i in range(1, model.njoints):
