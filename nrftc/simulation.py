@@ -427,6 +427,7 @@ def _loop(
         backend.apply, backend.advance, backend.state, signals.measure, signals.command
     )  # fmt: skip
     force, compute, record = plant.force, controller.compute, rec.control
+    contacts = getattr(backend, "record_contacts", None)  # an engine with contacts logs them per row
     SE3 = pin.SE3
     last = n - 1
     for k in range(n):
@@ -458,10 +459,14 @@ def _loop(
         Btau[k] = tau
         record(k, controller, q, v, xd, xd_dot, f)
         if k == last:
+            if contacts is not None:
+                contacts(buf, k, True)
             break
         apply(Btau[k])  # the row: the controller may overwrite its own array at the next call
         for j in range(sub):
             vv = advance(dt, t + j * dt)
+            if j == 0 and contacts is not None:  # the step's first stage was at row k's state
+                contacts(buf, k)
         q, v = state()
         Bq[k + 1], Bv[k + 1] = q, v
         if bar is not None:

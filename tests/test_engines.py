@@ -114,7 +114,7 @@ def test_the_loop_runs_on_the_configured_backend(counting):
 
 
 def test_an_unknown_engine_is_named_with_the_known_ones():
-    with pytest.raises(UnknownName, match=r"plant\.engine.*known: pinocchio"):
+    with pytest.raises(UnknownName, match=r"plant\.engine.*known: mujoco, pinocchio"):
         load_experiment(PAPER, [*SHORT, "plant.engine=bullet"])
     with pytest.raises(ConfigError, match=r"plant\.engine\.step"):
         load_experiment(PAPER, [*SHORT, "plant.engine={type: pinocchio, step: 2}"])

@@ -279,6 +279,8 @@ def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
         if engine is not None:
             plant_parts.specs["engine"] = {"type": engine.name, **engine.params}
 
+    if cfg.scene is not None and not getattr(engine, "contacts", False):
+        raise ConfigError("scene", "objects", "needs an engine with contacts: plant.engine: mujoco")
     limits = _torque_limits(cfg.sim.torque_limits, robot, "sim.torque_limits")
     s: SimSection = replace(cfg.sim, torque_limits=None if limits is None else limits.tolist())
     sim = SimSettings(
@@ -368,6 +370,7 @@ def _engine(spec: Any, robot: Robot, plant_model: pin.Model, cfg: ExperimentConf
         control_dt=cfg.sim.control_dt or cfg.sim.dt,
         integrator=cfg.sim.integrator,
         robot=robot,
+        scene=cfg.scene,
         extra={"nq": plant_model.nq, "nv": plant_model.nv, "seed": cfg.seed},
     )
     return cls(params, "plant.engine", context)

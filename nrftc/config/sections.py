@@ -328,6 +328,14 @@ def _plant(value: Any, path: str) -> PlantSection:
     return PlantSection.parse(value, path)
 
 
+def _scene(value: Any, path: str) -> Any:
+    """The ``scene`` section as given, after :func:`nrftc.engines.scene.scene_geoms` checked it."""
+    from ..engines.scene import scene_geoms
+
+    scene_geoms(value, path)
+    return value
+
+
 @dataclass(frozen=True)
 class ExperimentConfig(Section):
     """A whole experiment config (the top level), in the order the resolved ``config.yaml`` lists it."""
@@ -344,6 +352,12 @@ class ExperimentConfig(Section):
     human_force: HumanForceSection = setting(None, check=section(HumanForceSection), doc="human force and Kf")
     disturbance: Any = setting(None, doc="the joint disturbance's spec, by its family")
     plant: Any = setting(None, check=_plant, emit="if_set", doc="the realistic plant (sensing, delays, actuators...)")
+    scene: Any = setting(
+        None,
+        check=_scene,
+        emit="if_set",
+        doc="static obstacles for plant.engine: mujoco: {objects: [box|sphere|plane]}",
+    )
     controllers: list[Any] = setting(None, check=_controllers, doc="controller specs, by build_controller")
     output: OutputSection = setting(None, check=section(OutputSection), doc="output settings")
 

@@ -4,6 +4,7 @@
 name                      engine
 ========================  ==============================================================
 pinocchio (default)       :class:`~nrftc.engines.pinocchio.PinocchioEngine`: ABA + RK4/Euler
+mujoco                    :class:`~nrftc.engines.mujoco.MujocoEngine`: MuJoCo (the ``mujoco`` extra), contacts
 ========================  ==============================================================
 
 A new engine is a subclass of :class:`~nrftc.engines.base.Engine` whose ``backend`` returns a
@@ -14,9 +15,10 @@ from __future__ import annotations
 
 from ..registry import Registry
 from .base import Engine, EngineContext, PlantBackend
+from .mujoco import MujocoEngine
 from .pinocchio import PinocchioBackend, PinocchioEngine
 
-ENGINES: Registry[Engine] = Registry("plant engine", Engine, {"pinocchio": PinocchioEngine})
+ENGINES: Registry[Engine] = Registry("plant engine", Engine, {"pinocchio": PinocchioEngine, "mujoco": MujocoEngine})
 """Every plant engine known by name."""
 
 
@@ -29,6 +31,7 @@ __all__ = [
     "ENGINES",
     "Engine",
     "EngineContext",
+    "MujocoEngine",
     "PinocchioBackend",
     "PinocchioEngine",
     "PlantBackend",

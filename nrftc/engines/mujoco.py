@@ -92,6 +92,7 @@ class MujocoBackend:
 
     def __init__(self, plant: Plant, mj_model: Any, integrator: str = "rk4", native: str | None = None):
         from ..integrators import stepper
+        from ..kernels import jit_enabled
 
         self._mj = import_mujoco()
         self.plant = plant
@@ -111,7 +112,9 @@ class MujocoBackend:
         self._q2, self._v2 = np.zeros(self.nq), np.zeros(self.nv)
         self._tau = np.zeros(self.nv)
         self._fast = None
-        if native is None and integrator == "rk4":
+        #: ``record_contacts(buf, k, now=False)`` when the model has contacts (the loop logs them), else None
+        self.record_contacts = self._record if self._contacts else None
+        if native is None and integrator == "rk4" and jit_enabled():
             from .mjstep import make_mujoco_rk4
 
             self._fast = make_mujoco_rk4(plant, self._mj, mj_model, self.data, self._first_stage)
@@ -208,6 +211,23 @@ class MujocoBackend:
             self.contact = self._read_contacts()
         return self.q_of(d.qpos), np.array(d.qvel)
 
+    def _record(self, buf: Mapping[str, np.ndarray], k: int, now: bool = False) -> None:
+        """Write the contacts of log row k into ``buf`` (``contact_force``, ``contacts``, ``contact_depth``).
+
+        The loop calls it after the first plant step of control step k, whose first stage was at row k's
+        state; ``now``: at the current state instead (the last row, which no step follows).
+        """
+        if now:
+            d = self.data
+            d.qpos[:] = self.qpos(self._q)
+            d.qvel[:] = self._v
+            self._mj.mj_forward(self.model, d)
+            self.contact = self._read_contacts()
+        c = self.contact
+        buf["contact_force"][k] = c.force
+        buf["contacts"][k] = c.n
+        buf["contact_depth"][k] = c.penetration
+
     def _read_contacts(self) -> Contact:
         """The net contact force on the arm, the active contact count and the deepest penetration now."""
         d, mj = self.data, self._mj
@@ -236,6 +256,7 @@ class MujocoEngine(Engine):
     """``plant.engine: mujoco``: the plant's model on MuJoCo (see the module docstring for the parameters)."""
 
     name: ClassVar[str] = "mujoco"
+    contacts: ClassVar[bool] = True  # a ``scene`` may go with this engine
     PARAMS = (
         Param("integrator", "sim", Choice(("sim", *_NATIVE)), "",
               "sim: sim.integrator over MuJoCo's forward dynamics; else MuJoCo's own mj_step integrator"),

@@ -1,0 +1,70 @@
+"""Whole runs on ``plant.engine: mujoco`` through the CLI: the paper case's parity and every shipped arm's default.
+
+The paper case runs its full 10 s on both engines (about 4 s each); the shipped arms run 5 s as in
+``tests/test_shipped_arms.py`` (the transient is over at 2 s, the human force starts at 4 s).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from nrftc.cli import main
+from nrftc.simulation import SimulationLog
+from nrftc.urdf_loader import SHIPPED_ROBOTS, example_robot_data_share
+
+from .conftest import ROOT
+
+pytest.importorskip("mujoco")
+
+PAPER = ROOT / "configs" / "paper_table2.yaml"
+T_SHORT = 5.0
+TRANSIENT = 2.0
+QUIET = ["--no-html", "--no-figures"]
+
+
+def _run(tmp_path, name: str, args: list[str]) -> dict:
+    out = tmp_path / name
+    assert main(["run", *args, *QUIET, "--out", str(out)]) == 0
+    return json.loads((out / "metrics.json").read_text())
+
+
+def test_paper_table2_on_mujoco_matches_pinocchio_to_1e_9(tmp_path, capsys):
+    """The ideal paper case, contacts off, same RK4 and dt: the RMS per axis of every controller to 1e-9."""
+    pin_m = _run(tmp_path, "pinocchio", [str(PAPER)])
+    mj_m = _run(tmp_path, "mujoco", [str(PAPER), "--set", "plant.engine=mujoco"])
+    capsys.readouterr()
+    assert set(mj_m) == set(pin_m) == {"LSMC", "NTSMC", "NRFTC"}
+    for ctrl, mp in pin_m.items():
+        mm = mj_m[ctrl]
+        assert mm["status"] == mp["status"] == "ok"
+        np.testing.assert_allclose(mm["rms"], mp["rms"], rtol=1e-9, atol=0)
+        assert "contact" not in mm  # no scene: nothing touched
+    cfg = (tmp_path / "mujoco" / "config.yaml").read_text()
+    assert "engine:" in cfg and "mujoco" in cfg  # the run says which engine made it
+
+
+def _position_error_after(run_dir, axes: list[str]) -> float:
+    log = SimulationLog.load(run_dir / "NRFTC.npz")
+    lin = [i for i, a in enumerate(axes) if not a.startswith("r")]
+    return float(np.max(np.linalg.norm(log.e[log.t >= TRANSIENT][:, lin], axis=1)))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(example_robot_data_share() is None, reason="example-robot-data is not installed")
+@pytest.mark.parametrize("name", sorted(SHIPPED_ROBOTS))
+def test_every_shipped_arm_converges_on_mujoco_as_on_pinocchio(name, tmp_path, capsys):
+    """``nrftc run --urdf NAME --set plant.engine=mujoco``: NRFTC under 1 mm after the transient, as on Pinocchio."""
+    base = ["--urdf", name, "--set", f"sim.T={T_SHORT}"]
+    mj_m = _run(tmp_path, "mujoco", [*base, "--set", "plant.engine=mujoco"])
+    pin_m = _run(tmp_path, "pinocchio", base)
+    capsys.readouterr()
+    axes = mj_m["NRFTC"]["axes"]
+    assert mj_m["NRFTC"]["status"] == "ok", mj_m["NRFTC"].get("message")
+    e_mj = _position_error_after(tmp_path / "mujoco", axes)
+    e_pin = _position_error_after(tmp_path / "pinocchio", axes)
+    assert e_mj < 1e-3, (e_mj, e_pin)
+    # the same convergence: within 1 % (or 1 um, the rounding floor of the chattering laws) of Pinocchio's
+    assert abs(e_mj - e_pin) <= max(0.01 * e_pin, 1e-6), (e_mj, e_pin)
