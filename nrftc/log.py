@@ -101,15 +101,15 @@ class SimulationLog:
     # the plant engine's contacts (plant.engine: mujoco with a scene), zero for an engine without contacts;
     # optional (None: zeros) so that logs made before them, and by callers that do not know them, still load
     contact_force: np.ndarray = field(
-        default=None,  # type: ignore[assignment]
+        default=None,  # type: ignore[arg-type]
         metadata=_column((3,), "N", "net contact force on the arm, world frame (0: no contact)", fallback=ZEROS),
     )
     contacts: np.ndarray = field(
-        default=None,  # type: ignore[assignment]
+        default=None,  # type: ignore[arg-type]
         metadata=_column((), "", "number of active contacts", fallback=ZEROS),
     )
     contact_depth: np.ndarray = field(
-        default=None,  # type: ignore[assignment]
+        default=None,  # type: ignore[arg-type]
         metadata=_column((), "m", "deepest contact penetration (0: none)", fallback=ZEROS),
     )
     status: str = "ok"

@@ -62,7 +62,7 @@ def test_every_shipped_arm_converges_on_mujoco_as_on_pinocchio(name, tmp_path, c
     pin_m = _run(tmp_path, "pinocchio", base)
     capsys.readouterr()
     axes = mj_m["NRFTC"]["axes"]
-    assert mj_m["NRFTC"]["status"] == "ok", mj_m["NRFTC"].get("message")
+    assert mj_m["NRFTC"]["status"] == pin_m["NRFTC"]["status"] == "ok", mj_m["NRFTC"].get("message")
     e_mj = _position_error_after(tmp_path / "mujoco", axes)
     e_pin = _position_error_after(tmp_path / "pinocchio", axes)
     assert e_mj < 1e-3, (e_mj, e_pin)
