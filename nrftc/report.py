@@ -118,9 +118,41 @@ def format_report(exp: Any, metrics: Mapping[str, dict], failures: Sequence[str]
         f"with sigma_min(J) below {robot.sigma_threshold:g}, where the task inverse is damped. Joint-limit "
         "violations: steps with a joint outside its URDF limits.",
     ]
+    lines += _contact_lines(exp, metrics)
     if failures:
         lines += ["", "## Runs that stopped early", ""] + [f"- {md_text(f)}" for f in failures]
     return "\n".join(lines) + "\n"
+
+
+def _contact_lines(exp: Any, metrics: Mapping[str, dict]) -> list[str]:
+    """The plant engine when it is not the default, and the contact table of the runs that touched anything."""
+    engine = getattr(exp, "engine", None)
+    if engine is None:
+        return []
+    lines = ["", f"Plant engine: {md_code(engine.name)}."]
+    touched = {k: v["contact"] for k, v in metrics.items() if "contact" in v}
+    if getattr(exp, "resolved", {}).get("scene") is None:
+        return lines
+    lines += ["", "## Contacts", ""]
+    if not touched:
+        return [*lines, "No contact: the arm never touched the scene."]
+    lines += [
+        "| controller | first contact [s] | steps in contact [steps] | peak force [N] | impulse [N s] | "
+        "max penetration [m] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, c in touched.items():
+        lines.append(
+            f"| {name} | {c['first']:.3f} | {c['steps']} | {c['peak_force']:.4g} | {c['impulse']:.4g} | "
+            f"{c['max_depth']:.3g} |"
+        )
+    lines += [
+        "",
+        "Force: the net contact force on the arm (MuJoCo's soft contacts, from the URDF's collision geometry); "
+        "zero before the first contact. Penetration: the deepest contact distance (MuJoCo's default "
+        "solimp width is 1 mm).",
+    ]
+    return lines
 
 
 def tv_unit(axes: Sequence[str]) -> str:

@@ -232,3 +232,19 @@ def test_a_sphere_resting_on_a_box_pushes_back_its_weight():
     np.testing.assert_allclose(c.force, [0.0, 0.0, mass * 9.81], rtol=2e-3, atol=1e-6)
     assert 0.0 < c.penetration < 0.01
     assert abs(b.state()[1][0]) < 1e-3  # at rest
+
+
+def test_a_bad_scene_names_its_key_and_exits_2(tmp_path, capsys):
+    from nrftc.cli import main
+
+    base = ["run", str(PAPER), "--no-html", "--no-figures", "--out", str(tmp_path / "r"), "--set", "sim.T=0.01"]
+    engine = ["--set", "plant.engine=mujoco"]
+    bad = ["--set", "scene={objects: [{type: box, pos: [0, 0, 0], size: [1, 1]}]}"]
+    assert main([*base, *engine, *bad]) == 2
+    assert "scene.objects[0].size" in capsys.readouterr().err
+    assert main([*base, *engine, "--set", "scene={objects: [{type: cone, pos: [0, 0, 0]}]}"]) == 2
+    assert "scene.objects[0].type" in capsys.readouterr().err
+    ok = ["--set", "scene={objects: [{type: sphere, pos: [0, 0, -1], radius: 0.1}]}"]
+    assert main([*base, *ok]) == 2  # a scene on the Pinocchio engine: nothing would touch it
+    assert "plant.engine: mujoco" in capsys.readouterr().err
+    assert main([*base, *engine, *ok]) == 0

@@ -68,3 +68,33 @@ def test_every_shipped_arm_converges_on_mujoco_as_on_pinocchio(name, tmp_path, c
     assert e_mj < 1e-3, (e_mj, e_pin)
     # the same convergence: within 1 % (or 1 um, the rounding floor of the chattering laws) of Pinocchio's
     assert abs(e_mj - e_pin) <= max(0.01 * e_pin, 1e-6), (e_mj, e_pin)
+
+
+@pytest.mark.skipif(example_robot_data_share() is None, reason="example-robot-data is not installed")
+def test_ur5_table_contact_touches_only_while_the_tool_is_on_the_table(tmp_path, capsys):
+    """configs/ur5_table_contact.yaml: zero contact force before the tool reaches the table, non-zero while it
+    presses, penetration within MuJoCo's default solimp width (1 mm); report.md has the contact table."""
+    cfg = ROOT / "configs" / "ur5_table_contact.yaml"
+    metrics = _run(tmp_path, "table", [str(cfg)])
+    capsys.readouterr()
+    top = 0.100  # the table box's top: pos z + size z / 2 in the config
+    for ctrl in ("NRFTC", "LSMC"):
+        assert metrics[ctrl]["status"] == "ok"
+        log = SimulationLog.load(tmp_path / "table" / f"{ctrl}.npz")
+        F = np.linalg.norm(log.contact_force, axis=1)
+        above = log.p_des[:, 2] > top + 0.005  # the path still 5 mm above the table top: before it arrives
+        first = int(np.argmax(log.contacts > 0))
+        assert first > 0 and np.all(F[:first] == 0) and np.all(log.contacts[:first] == 0)
+        assert np.all(F[: int(np.argmin(above))] == 0)  # nothing before the path comes down to the table
+        pressing = (log.t > 2.2) & (log.t < 4.0)  # the path is 2 mm inside the table then
+        # in contact nearly throughout (both laws chatter on the table: measured 5-7 % of these steps lift off)
+        assert np.mean(F[pressing] > 0) > 0.9 and np.all((F[pressing] > 0) == (log.contacts[pressing] > 0))
+        assert np.median(F[pressing]) > 50.0  # pressing, not grazing [N]
+        assert np.max(log.contact_depth) < 1e-3
+        c = metrics[ctrl]["contact"]
+        assert c["peak_force"] == pytest.approx(float(F.max()))
+        assert c["first"] == pytest.approx(float(log.t[first]))
+        dt = np.diff(log.t)
+        assert c["impulse"] == pytest.approx(float(np.sum(0.5 * (F[1:] + F[:-1]) * dt)))
+    report = (tmp_path / "table" / "report.md").read_text()
+    assert "## Contacts" in report and "Plant engine: `mujoco`" in report

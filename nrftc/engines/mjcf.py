@@ -223,7 +223,14 @@ def mjcf_from_model(model: pin.Model, options: MjcfOptions, name: str = "nrftc")
             lines += body(c, depth + 1)
         return [*lines, f"{pad}</body>"]
 
-    world = [f"    {x}" for x in by_joint.get(0, [])]
+    # the arm's own geoms on the base (a link above the first joint) go on a static body of their own, so
+    # that MuJoCo tells them from the scene's (world) geoms; static bodies never collide with the world
+    base = [g for g in options.geoms if g.joint == 0 and g.group != "scene"]
+    world = [f"    {x}" for x in by_joint.get(0, []) if not any(f"name={quoteattr(g.name)}" in x for g in base)]
+    if base:
+        world += ['    <body name="nrftc_base">']
+        world += [f"      {_geom_xml(g, contact_bits(g.group, options))}" for g in base]
+        world += ["    </body>"]
     for c in children.get(0, []):
         world += body(c, 2)
     flags = _flags(bool(options.geoms), bool(floss.any()), bool(damping.any()))

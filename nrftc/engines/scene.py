@@ -25,6 +25,9 @@ import pinocchio as pin
 from ..exceptions import ConfigError
 from .mjcf import Geom
 
+#: the arm's geoms: friction 0 (the scene's coefficient governs, see _urdf_geom), in the arm's colour
+_ARM: dict[str, Any] = {"friction": 0.0, "rgba": (0.7, 0.7, 0.75, 1.0)}
+
 #: mesh formats MuJoCo reads
 MESH_FORMATS = (".stl", ".obj", ".msh")
 
@@ -101,38 +104,70 @@ def _origin(el: ET.Element | None) -> pin.SE3:
 
 
 def _urdf_geom(shape: ET.Element, name: str, joint: int, M: pin.SE3) -> Geom | None:
-    """One URDF collision shape as a :class:`Geom` on ``joint``'s body, or None (an unreadable mesh)."""
+    """One URDF collision shape as a :class:`Geom` on ``joint``'s body, or None (an unreadable mesh).
+
+    Its friction is 0: MuJoCo takes the larger of two geoms' coefficients, so the scene object's
+    ``friction`` is the arm-scene contact's (and arm-arm contacts are frictionless).
+    """
     if shape.tag == "box":
-        return Geom(name, "box", joint, M, tuple(0.5 * float(x) for x in shape.get("size", "0 0 0").split()))
+        return Geom(name, "box", joint, M, tuple(0.5 * float(x) for x in shape.get("size", "0 0 0").split()), **_ARM)
     if shape.tag == "sphere":
-        return Geom(name, "sphere", joint, M, (float(shape.get("radius", "0")),))
+        return Geom(name, "sphere", joint, M, (float(shape.get("radius", "0")),), **_ARM)
     if shape.tag == "cylinder":
         return Geom(
             name, "cylinder", joint, M, (float(shape.get("radius", "0")), 0.5 * float(shape.get("length", "0")))
         )
     if shape.tag == "capsule":
-        return Geom(name, "capsule", joint, M, (float(shape.get("radius", "0")), 0.5 * float(shape.get("length", "0"))))
+        size = (float(shape.get("radius", "0")), 0.5 * float(shape.get("length", "0")))
+        return Geom(name, "capsule", joint, M, size, **_ARM)
     if shape.tag == "mesh":
         file = shape.get("filename", "")
         if Path(file).suffix.lower() not in MESH_FORMATS or not Path(file).is_file():
             return None  # e.g. .dae, which MuJoCo cannot read: dropped (the docs say so)
         scale = tuple(float(x) for x in shape.get("scale", "1 1 1").split())
-        return Geom(name, "mesh", joint, M, (), mesh=file, scale=scale if len(scale) == 3 else (1.0, 1.0, 1.0))
+        return Geom(name, "mesh", joint, M, (), mesh=file, scale=scale if len(scale) == 3 else (1.0, 1.0, 1.0), **_ARM)
     return None
+
+
+def _description_root(loaded: Any) -> ET.Element | None:
+    """The URDF tree of the robot's file with its ``<collision>`` elements (the loaded text keeps only
+    visuals), or None (MJCF, or no file)."""
+    from ..description import expand_xacro, read_robot_xml
+
+    if loaded is None or getattr(loaded, "format", "urdf") not in ("urdf", "xacro"):
+        return None
+    path = Path(loaded.path)
+    return read_robot_xml(path, expand_xacro(path) if loaded.format == "xacro" else None)
+
+
+def _mesh_resolver(path: Path) -> Any:
+    """``filename -> absolute path`` ("" when unresolved): ``package://`` through example-robot-data's share
+    and the file's folder, relative paths against the file's folder (:mod:`nrftc.meshes`' rules)."""
+    from ..meshes import _resolve_mesh, mesh_roots
+    from ..urdf_loader import example_robot_data_share
+
+    share = example_robot_data_share()
+    dirs = ([share] if share is not None else []) + [path.parent.resolve()]
+    roots = mesh_roots(path, dirs)
+
+    def resolve(filename: str) -> str:
+        found, _ = _resolve_mesh(filename, path.parent, dirs, roots)
+        return "" if found is None else str(found)
+
+    return resolve
 
 
 def arm_geoms(robot: Any, model: pin.Model) -> list[Geom]:
     """The collision geoms of the arm: each ``<collision>`` of the robot's URDF on the body that carries
     its link in ``model`` (a locked link's on the body it is welded to), at the link frame's placement.
 
-    Meshes MuJoCo cannot read (``.dae``, missing files) are dropped; an MJCF or xacro-free robot with
-    no URDF text gives no geoms.
+    Meshes MuJoCo cannot read (``.dae``, missing files) are dropped; an MJCF robot gives no geoms.
     """
     loaded = getattr(robot, "_loaded", None)
-    text = getattr(loaded, "xml", "") if loaded is not None else ""
-    if not text:
+    root = _description_root(loaded)
+    if root is None:
         return []
-    root = ET.fromstring(text)
+    resolve = _mesh_resolver(Path(loaded.path))
     out: list[Geom] = []
     for link in root.iter("link"):
         lname = link.get("name", "")
@@ -144,7 +179,10 @@ def arm_geoms(robot: Any, model: pin.Model) -> list[Geom]:
             if geometry is None or len(geometry) == 0:
                 continue
             M = frame.placement * _origin(col.find("origin"))
-            g = _urdf_geom(geometry[0], f"{lname}_collision_{k}", int(frame.parentJoint), M)
+            shape = geometry[0]
+            if shape.tag == "mesh":
+                shape.set("filename", resolve(shape.get("filename", "")))
+            g = _urdf_geom(shape, f"{lname}_collision_{k}", int(frame.parentJoint), M)
             if g is not None:
                 out.append(g)
     return out
