@@ -165,7 +165,7 @@ def arm_geoms(robot: Any, model: pin.Model) -> list[Geom]:
     """
     loaded = getattr(robot, "_loaded", None)
     root = _description_root(loaded)
-    if root is None:
+    if root is None or loaded is None:
         return []
     resolve = _mesh_resolver(Path(loaded.path))
     out: list[Geom] = []
