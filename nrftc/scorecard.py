@@ -17,6 +17,7 @@ delay 3         ``plant.delay.sensing_delay: 3``
 lag             ``plant.actuator: {time_constant: 0.005}`` [s]
 friction        ``plant.friction: {viscous: 0.5, coulomb: 0.5}`` [N m s/rad, N m]
 push            ``plant.push: {force: [20, 20, 0], t_on: 3.0, duration: 0.1}`` [N, s, s]
+engine          ``plant.engine: mujoco`` (the same case on MuJoCo; only when the ``mujoco`` extra is installed)
 ==============  =========================================================================================
 
 A case *succeeds* when the run finishes and the RMS of every task axis's true error after the
@@ -87,7 +88,17 @@ def perturbations() -> list[Perturbation]:
             "20 N x + 20 N y on the end effector for 0.1 s at t = 3 s",
             {"plant.push": {"force": [20.0, 20.0, 0.0], "t_on": 3.0, "duration": 0.1}},
         ),
+        *_engine_cases(),
     ]
+
+
+def _engine_cases() -> list[Perturbation]:
+    """The ``engine`` case (the plant on MuJoCo) when ``mujoco`` is installed, else none."""
+    import importlib.util
+
+    if importlib.util.find_spec("mujoco") is None:
+        return []
+    return [Perturbation("engine", "the same case on MuJoCo (plant.engine: mujoco)", {"plant.engine": "mujoco"})]
 
 
 @dataclass

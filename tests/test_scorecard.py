@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 
 import pytest
@@ -19,7 +20,9 @@ def test_every_case_is_a_valid_override_set_with_a_unique_name():
     raw = load_yaml(T3)
     cases = perturbations()
     assert cases[0].name == "nominal" and not cases[0].overrides
-    assert len({c.name for c in cases}) == len(cases) == 10
+    has_mujoco = importlib.util.find_spec("mujoco") is not None
+    assert len({c.name for c in cases}) == len(cases) == 10 + has_mujoco
+    assert ("engine" in {c.name for c in cases}) == has_mujoco
     for c in cases:
         exp = build_experiment(apply_overrides(raw, c.override_strings()), base_dir=ROOT / "configs")
         assert (exp.plant_parts is None) == (not any(k.startswith("plant") for k in c.overrides))
