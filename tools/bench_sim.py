@@ -11,6 +11,9 @@ floor's 10 s RK4 loop with its ``tight`` step on the same kind of arm (no force,
 log) and prints its wall time and the ratio (median of the per-round ratios); without it those
 columns are skipped (one line says so).
 
+With ``--engine NAME`` (e.g. ``mujoco``) it also runs each controller with ``plant.engine: NAME``, interleaved
+round by round with the config's own engine, and prints that run's wall time and its ratio to the first.
+
 With ``--split`` it also times the control step inside the run (a wrapper around
 ``Controller.compute``) and prints the rest of the run per step (plant, reference, force,
 disturbance, log) beside the floor's RK4 loop with no controller (tau = 0: its four ABA, three
@@ -18,7 +21,7 @@ integrates and the vector arithmetic), and their ratio: the part of a run outsid
 
 Usage::
 
-    python tools/bench_sim.py [CONFIG ...] [--rounds 5] [--floor DIR] [--controller NAME] [--split]
+    python tools/bench_sim.py [CONFIG ...] [--rounds 5] [--floor DIR] [--controller NAME] [--split] [--engine NAME]
 
 Default configs: configs/paper_table2.yaml, configs/ur5_circle_pose.yaml, configs/panda_figure8.yaml.
 """
@@ -50,6 +53,9 @@ def main() -> int:
     ap.add_argument("--floor", metavar="DIR", help=bl.FLOOR_HELP)
     ap.add_argument("--controller", action="append", help="only the controllers of this name (repeatable)")
     ap.add_argument("--split", action="store_true", help="also the run minus its control step vs the floor's RK4 part")
+    ap.add_argument(
+        "--engine", metavar="NAME", help="also the same runs on plant.engine NAME (e.g. mujoco), side by side"
+    )
     args = ap.parse_args()
     configs = args.configs or [c for c in DEFAULTS if (ROOT / c).is_file()]
     fdir = bl.floor_dir(args.floor)
@@ -61,9 +67,12 @@ def main() -> int:
         + (f" {'floor [s]':>9} {'ratio':>6}" if floor else "")
         + (f" {'ctrl us':>7} {'rest us':>7}" if args.split else "")
         + (f" {'fl rk4 us':>9} {'rest ratio':>10}" if args.split and floor else "")
+        + (f" {args.engine + ' [s]':>12} {'ratio':>6}" if args.engine else "")
     )
     for cfg in configs:
-        exp = load_experiment(ROOT / cfg if not Path(cfg).is_absolute() else cfg)
+        path = ROOT / cfg if not Path(cfg).is_absolute() else cfg
+        exp = load_experiment(path)
+        exp_e = load_experiment(path, [f"plant.engine={args.engine}"]) if args.engine else None
         for i, (name, _) in enumerate(exp.controller_specs):
             if args.controller and name not in args.controller:
                 continue
@@ -102,6 +111,8 @@ def main() -> int:
                         sim.sim_rk4(r["model"], None, r["q0"], n, dt)
 
                     fns.append(run_floor_rk4)
+            if exp_e is not None:
+                fns.append(lambda i=i, exp_e=exp_e: exp_e.simulate(exp_e.build_controllers()[i]))
             times = bl.interleaved(fns, args.rounds)
             log = last["log"]
             wall = statistics.median(times[0])
@@ -118,6 +129,8 @@ def main() -> int:
                 if floor is not None:
                     fl = statistics.median(times[2]) / exp.sim.n_control * 1e6
                     line += f" {fl:>9.1f} {bl.ratio(rest, times[2]):>10.2f}"
+            if exp_e is not None:
+                line += f" {statistics.median(times[-1]):>12.3f} {bl.ratio(times[-1], times[0]):>6.2f}"
             print(line + status, flush=True)
     print(
         f"(median of {args.rounds} interleaved rounds; ratio = toolkit / floor, median of the per-round ratios; "
