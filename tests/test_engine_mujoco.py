@@ -248,3 +248,27 @@ def test_a_bad_scene_names_its_key_and_exits_2(tmp_path, capsys):
     assert main([*base, *ok]) == 2  # a scene on the Pinocchio engine: nothing would touch it
     assert "plant.engine: mujoco" in capsys.readouterr().err
     assert main([*base, *engine, *ok]) == 0
+
+
+@needs_erd
+def test_urdf_dynamics_and_armature_only_when_asked():
+    """z1's URDF <dynamics damping friction> reach MuJoCo only with urdf_dynamics; armature adds a I to D(q)."""
+    from nrftc.engines import EngineContext
+
+    model = load_models("z1").model
+    assert model.damping.any() and model.friction.any()  # the file has them
+    ctx = EngineContext(model=model, frame="", m=3, dt=1e-3, control_dt=1e-3)
+    ideal = MujocoEngine({}, context=ctx).build(model)[0]
+    assert not ideal.dof_damping.any() and not ideal.dof_frictionloss.any()
+    m = MujocoEngine({"urdf_dynamics": True}, context=ctx).build(model)[0]
+    np.testing.assert_array_equal(m.dof_damping, model.damping)
+    np.testing.assert_array_equal(m.dof_frictionloss, model.friction)
+    assert not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
+    a = 0.02
+    ma = MujocoEngine({"armature": a}, context=ctx).build(model)[0]
+    d0, da = mujoco.MjData(ideal), mujoco.MjData(ma)
+    q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+    for mm, dd in ((ideal, d0), (ma, da)):
+        dd.qpos[:] = q
+        mujoco.mj_forward(mm, dd)
+    np.testing.assert_allclose(_dense_mass(ma, da) - _dense_mass(ideal, d0), a * np.eye(model.nv), atol=1e-15)

@@ -81,6 +81,7 @@ class MjcfOptions:
         timestep: MuJoCo's step [s]; integrator: MuJoCo's integrator name (``RK4``, ``implicitfast``,
             ``Euler``; nrftc's own RK4 only calls MuJoCo's forward dynamics).
         damping, frictionloss: per-joint (nv,) [N m s/rad, N m] or None (zero).
+        armature: rotor inertia added to every joint's diagonal of D(q) [kg m^2] (0: none).
         geoms: collision geoms (arm and scene); empty: contacts off.
         arm_scene, arm_arm: contact on/off between the arm and the scene, between links of the arm
             (adjacent links never collide: MuJoCo filters parent-child pairs).
@@ -90,6 +91,7 @@ class MjcfOptions:
     integrator: str = "RK4"
     damping: np.ndarray | None = None
     frictionloss: np.ndarray | None = None
+    armature: float = 0.0
     geoms: list[Geom] = field(default_factory=list)
     arm_scene: bool = True
     arm_arm: bool = False
@@ -216,7 +218,8 @@ def mjcf_from_model(model: pin.Model, options: MjcfOptions, name: str = "nrftc")
             f"{pad}<body name={quoteattr(model.names[i])} {_pose(model.jointPlacements[i])}>",
             f"{pad}  {_inertial(model.inertias[i])}",
             f'{pad}  <joint name={quoteattr(model.names[i])} type="{kind}" axis="{_f(axis)}" '
-            f'limited="false" armature="0" damping="{float(damping[k])!r}" frictionloss="{float(floss[k])!r}"/>',
+            f'limited="false" armature="{float(options.armature)!r}" damping="{float(damping[k])!r}" '
+            f'frictionloss="{float(floss[k])!r}"/>',
         ]
         lines += [f"{pad}  {x}" for x in by_joint.get(i, [])]
         for c in children.get(i, []):

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..exceptions import ConfigError, URDFError
-from ..params import Choice, Flag, Param
+from ..params import Choice, Flag, Number, Param
 from .base import Engine
 from .mjcf import MjcfOptions, joint_maps, mjcf_from_model
 from .scene import arm_geoms, scene_geoms
@@ -262,6 +262,8 @@ class MujocoEngine(Engine):
               "sim: sim.integrator over MuJoCo's forward dynamics; else MuJoCo's own mj_step integrator"),
         Param("urdf_dynamics", False, Flag(), "",
               "map the URDF's <dynamics damping friction> to MuJoCo's joint damping and frictionloss"),
+        Param("armature", 0.0, Number(ge=0.0), "kg m^2",
+              "MuJoCo's joint armature on every joint (a plant the controller's model lacks; 0: none)"),
         Param("collision", True, Flag(), "", "the arm's URDF <collision> geometry collides (when a scene is given)"),
         Param("arm_scene", True, Flag(), "", "contacts between the arm and the scene"),
         Param("arm_arm", False, Flag(), "", "contacts between non-adjacent links of the arm"),
@@ -288,6 +290,7 @@ class MujocoEngine(Engine):
             geoms=arm + geoms,
             arm_scene=self.params["arm_scene"],
             arm_arm=self.params["arm_arm"],
+            armature=self.params["armature"],
         )
         if self.params["urdf_dynamics"]:
             opts.damping, opts.frictionloss = np.array(model.damping), np.array(model.friction)
