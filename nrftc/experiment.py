@@ -382,7 +382,9 @@ def _run(
         hp = run_dir / "playback.html"
         tick = _stage(progress, "writing playback.html")
         with _writing(hp, manifest):
-            export_html(robot, drawable, hp, fps=exp.output["fps"])
+            from .engines.scene import scene_geoms
+
+            export_html(robot, drawable, hp, fps=exp.output["fps"], scene=scene_geoms(exp.resolved.get("scene")))
         tick()
         files.append(hp)
     mpath = run_dir / "metrics.json"  # last but the manifest: a run with metrics.json wrote everything else

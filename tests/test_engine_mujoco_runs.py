@@ -25,9 +25,9 @@ TRANSIENT = 2.0
 QUIET = ["--no-html", "--no-figures"]
 
 
-def _run(tmp_path, name: str, args: list[str]) -> dict:
+def _run(tmp_path, name: str, args: list[str], quiet: list[str] = QUIET) -> dict:
     out = tmp_path / name
-    assert main(["run", *args, *QUIET, "--out", str(out)]) == 0
+    assert main(["run", *args, *quiet, "--out", str(out)]) == 0
     return json.loads((out / "metrics.json").read_text())
 
 
@@ -75,7 +75,7 @@ def test_ur5_table_contact_touches_only_while_the_tool_is_on_the_table(tmp_path,
     """configs/ur5_table_contact.yaml: zero contact force before the tool reaches the table, non-zero while it
     presses, penetration within MuJoCo's default solimp width (1 mm); report.md has the contact table."""
     cfg = ROOT / "configs" / "ur5_table_contact.yaml"
-    metrics = _run(tmp_path, "table", [str(cfg)])
+    metrics = _run(tmp_path, "table", [str(cfg)], quiet=["--no-figures"])
     capsys.readouterr()
     top = 0.100  # the table box's top: pos z + size z / 2 in the config
     for ctrl in ("NRFTC", "LSMC"):
@@ -98,3 +98,13 @@ def test_ur5_table_contact_touches_only_while_the_tool_is_on_the_table(tmp_path,
         assert c["impulse"] == pytest.approx(float(np.sum(0.5 * (F[1:] + F[:-1]) * dt)))
     report = (tmp_path / "table" / "report.md").read_text()
     assert "## Contacts" in report and "Plant engine: `mujoco`" in report
+    # the replay draws the table with each controller's copy: a 0.3 x 0.4 x 0.1 m box at its position
+    from nrftc.playback.export import read_playback_html
+
+    cmds = read_playback_html(tmp_path / "table" / "playback.html").commands
+    boxes = [c for c in cmds if c["type"] == "set_object" and c["path"].endswith("/scene/table")]
+    assert len(boxes) == 2
+    g = boxes[0]["object"]["geometries"][0]
+    assert (g["type"], g["width"], g["height"], g["depth"]) == ("BoxGeometry", 0.3, 0.4, 0.1)
+    moves = [c for c in cmds if c["type"] == "set_transform" and c["path"].endswith("/scene/table")]
+    assert moves[0]["matrix"][12:15] == [0.55, 0.11, 0.05]

@@ -157,6 +157,7 @@ def export_html(
     side_by_side: bool = False,
     offset: Sequence[float] | None = None,
     force_scale: float | None = None,
+    scene: Sequence[Any] = (),
 ) -> Path:
     """Write a self-contained HTML replay of logged motion(s) as a MeshCat animation.
 
@@ -179,6 +180,8 @@ def export_html(
         offset: offset between side-by-side copies (3,) [m]; default ``2.2 * reach`` to the screen's right.
         force_scale: force arrow length per newton [m/N]; default makes the largest force
             ``0.3 *`` the arm's size long.
+        scene: static obstacles to draw with every copy (:class:`nrftc.engines.mjcf.Geom`, e.g.
+            :func:`nrftc.engines.scene.scene_geoms` of a config's ``scene``).
 
     Returns:
         The path written.
@@ -195,7 +198,7 @@ def export_html(
     )  # fmt: skip
     recorder = Recorder()
     vis = Visualizer(window=recorder)
-    build_scene(vis, robot, lay)
+    build_scene(vis, robot, lay, scene)
     vis.set_animation(animation(vis, lay, fps), play=True, repetitions=1)
     meta = {
         "format": "nrftc-playback/1",

@@ -154,13 +154,30 @@ def make_loader(robot: Any, vis: Visualizer, group: str, slugs: dict[str, str], 
     return loader
 
 
-def build_scene(vis: Visualizer, robot: Any, lay: Layout) -> None:
-    """Send the static scene: geometry, paths, arrows, labels, camera, and the first frame's pose.
+#: Colour (0xRRGGBB) and opacity of the static obstacles (a config's ``scene``).
+SCENE_COLOR = 0x9C7B55
+SCENE_OPACITY = 0.55
+
+
+def scene_object(geom: Any, reach: float) -> Any:
+    """The MeshCat geometry of a static obstacle (:class:`nrftc.engines.mjcf.Geom`: box, sphere or plane;
+    a plane is drawn as a thin square 4 reach [m] wide)."""
+    mg = meshcat_module().geometry
+    if geom.kind == "box":
+        return mg.Box([2.0 * float(x) for x in geom.size])
+    if geom.kind == "sphere":
+        return mg.Sphere(float(geom.size[0]))
+    return mg.Box([4.0 * reach, 4.0 * reach, 1e-3])
+
+
+def build_scene(vis: Visualizer, robot: Any, lay: Layout, scene: Sequence[Any] = ()) -> None:
+    """Send the static scene: geometry, paths, arrows, labels, obstacles, camera, and the first frame's pose.
 
     Args:
         vis: a ``meshcat.Visualizer`` (live window or the export's recorder).
         robot: see :func:`nrftc.playback.export_html`.
         lay: the layout to draw.
+        scene: static obstacles (:class:`nrftc.engines.mjcf.Geom`, world placements), drawn with every copy.
     """
     mg = meshcat_module().geometry
 
@@ -194,6 +211,10 @@ def build_scene(vis: Visualizer, robot: Any, lay: Layout) -> None:
             vis[node(m, "force", "head")].set_object(
                 mg.Cylinder(lay.head_len, radiusTop=0.0, radiusBottom=0.375 * lay.head_len), material
             )
+        for g in scene:
+            material = mg.MeshLambertMaterial(color=SCENE_COLOR, opacity=SCENE_OPACITY, transparent=True)
+            vis[node(m, "scene", g.name)].set_object(scene_object(g, lay.reach), material)
+            vis[node(m, "scene", g.name)].set_transform(g.placement.homogeneous)
         if lay.labels:
             vis[node(m, "label")].set_object(label_object(m.name, lay.label_height))
             vis[node(m, "label")].set_transform(translation(lay.label_pos))
