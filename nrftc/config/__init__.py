@@ -10,7 +10,8 @@ A config has these sections (all key names as in the paper and the docs)::
     start:     {q0 | x0, v0, q_seed, elbow, elbow_joint}
     human_force: {type: sinusoid, Kf, ...params}
     disturbance: {type: paper, ...params}
-    plant:     {sensing, delay: {sensing_delay, actuation_delay}, actuator, friction, payload, push, seed}
+    plant:     {sensing, delay: {sensing_delay, actuation_delay}, actuator, friction, payload, push, seed, engine}
+    scene:     {objects: [{type: box | sphere | plane, pos, size | radius, rpy, friction}]}   # plant.engine: mujoco
     sim:       {T, dt, control_dt, integrator, torque_limits, v_max}
     controllers: [{name, law, surface, robust, force_compensation, params: {...}, null_space}]
     output:    {dir, figures, html, transient, settling_tol, chattering_cutoff, fps, paper_figures}
