@@ -272,3 +272,13 @@ def test_urdf_dynamics_and_armature_only_when_asked():
         dd.qpos[:] = q
         mujoco.mj_forward(mm, dd)
     np.testing.assert_allclose(_dense_mass(ma, da) - _dense_mass(ideal, d0), a * np.eye(model.nv), atol=1e-15)
+
+
+@needs_erd
+def test_urdf_friction_twice_is_refused(tmp_path, capsys):
+    from nrftc.cli import main
+
+    args = ["run", "--urdf", "z1", "--no-html", "--no-figures", "--out", str(tmp_path / "r"), "--set", "sim.T=0.01"]
+    both = ["--set", "plant.friction={type: urdf}", "--set", "plant.engine={type: mujoco, urdf_dynamics: true}"]
+    assert main([*args, *both]) == 2
+    assert "plant.engine.urdf_dynamics" in capsys.readouterr().err

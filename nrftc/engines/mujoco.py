@@ -313,7 +313,18 @@ class MujocoEngine(Engine):
         return self._cache[key]
 
     def backend(self, plant: Plant, settings: SimSettings) -> MujocoBackend:
-        """A :class:`MujocoBackend` on ``plant`` at ``settings.dt`` with ``settings.integrator``."""
+        """A :class:`MujocoBackend` on ``plant`` at ``settings.dt`` with ``settings.integrator``.
+
+        Raises:
+            ConfigError: ``urdf_dynamics`` with ``plant.friction: urdf`` (the URDF friction would count twice).
+        """
+        from ..plant.friction import UrdfFriction
+
+        parts = getattr(plant.joint_torque, "parts", ())
+        if self.params["urdf_dynamics"] and any(isinstance(p, UrdfFriction) for p in parts):
+            raise ConfigError(
+                f"{self._path}.urdf_dynamics", True, "with plant.friction: urdf the URDF friction counts twice: use one"
+            )
         mj_model, _, _ = self.build(plant.model, settings.dt)
         native = None if self.params["integrator"] == "sim" else _NATIVE[self.params["integrator"]]
         return MujocoBackend(plant, mj_model, settings.integrator, native)
