@@ -108,3 +108,29 @@ def test_ur5_table_contact_touches_only_while_the_tool_is_on_the_table(tmp_path,
     assert (g["type"], g["width"], g["height"], g["depth"]) == ("BoxGeometry", 0.3, 0.4, 0.1)
     moves = [c for c in cmds if c["type"] == "set_transform" and c["path"].endswith("/scene/table")]
     assert moves[0]["matrix"][12:15] == [0.55, 0.11, 0.05]
+
+
+def test_plant_engine_is_a_sweep_axis(tmp_path):
+    """A sweep over plant.engine [pinocchio, mujoco] on the paper case: one row each, equal RMS per axis."""
+    import yaml
+
+    from nrftc.sweep import run_sweep
+    from nrftc.sweep.results import load_results
+
+    spec = {
+        "name": "engines",
+        "base": str(PAPER),
+        "set": {"sim.T": 0.3, "output.transient": 0.1},
+        "controllers": ["NRFTC"],
+        "axes": [{"key": "plant.engine", "name": "engine", "unit": "1", "values": ["pinocchio", "mujoco"]}],
+        "success": {"max_abs_after": 0.05},
+    }
+    f = tmp_path / "engines.yaml"
+    f.write_text(yaml.safe_dump(spec, sort_keys=False))
+    result = run_sweep(f, tmp_path / "out", workers=1, progress=False)
+    assert result.status == "complete" and result.n_run == 2
+    rows, _ = load_results(tmp_path / "out")
+    by = {r["engine"]: r for r in rows}
+    assert set(by) == {"pinocchio", "mujoco"}
+    for axis in ("rms.x", "rms.y"):
+        assert by["mujoco"][axis] == pytest.approx(by["pinocchio"][axis], rel=1e-9)
