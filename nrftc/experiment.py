@@ -86,6 +86,20 @@ class ExperimentResult:
         return run_status({name: str(log.status) for name, log in self.logs.items()})
 
 
+def _replay_logs(logs: dict[str, Any]) -> dict[str, Any]:
+    """The logs the replay draws: a run that touched anything (``plant.engine: mujoco`` with a ``scene``) shows
+    the net external force on the arm, the human's plus the contacts' (``f_world + contact_force``, (N, 3) [N]),
+    as its force arrow at the end effector, so the arrow marks the contacts; other logs as they are."""
+    out: dict[str, Any] = {}
+    for name, log in logs.items():
+        if np.any(log.contacts):
+            fields = ("t", "q", "p_ee", "p_des")
+            out[name] = {**{k: getattr(log, k) for k in fields}, "f_world": log.f_world + log.contact_force}
+        else:
+            out[name] = log
+    return out
+
+
 def _to_builtin(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): _to_builtin(v) for k, v in obj.items()}
@@ -384,7 +398,8 @@ def _run(
         with _writing(hp, manifest):
             from .engines.scene import scene_geoms
 
-            export_html(robot, drawable, hp, fps=exp.output["fps"], scene=scene_geoms(exp.resolved.get("scene")))
+            scene = scene_geoms(exp.resolved.get("scene"))
+            export_html(robot, _replay_logs(drawable), hp, fps=exp.output["fps"], scene=scene)
         tick()
         files.append(hp)
     mpath = run_dir / "metrics.json"  # last but the manifest: a run with metrics.json wrote everything else

@@ -108,6 +108,9 @@ def test_ur5_table_contact_touches_only_while_the_tool_is_on_the_table(tmp_path,
     assert (g["type"], g["width"], g["height"], g["depth"]) == ("BoxGeometry", 0.3, 0.4, 0.1)
     moves = [c for c in cmds if c["type"] == "set_transform" and c["path"].endswith("/scene/table")]
     assert moves[0]["matrix"][12:15] == [0.55, 0.11, 0.05]
+    # the contacts are marked: with no human force, the force arrow is the contact force (drawn only then)
+    arrows = [c for c in cmds if c["type"] == "set_object" and c["path"].endswith("/force/shaft")]
+    assert len(arrows) == 2
 
 
 def test_plant_engine_is_a_sweep_axis(tmp_path):
