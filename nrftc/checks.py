@@ -153,7 +153,8 @@ def timing_warnings(exp: Any) -> list[str]:
 def preflight_warnings(exp: Any, report: PathReport | None = None) -> list[str]:
     """One-line warnings about a run before it starts (empty if none).
 
-    Checks: the timing (:func:`timing_warnings`: a run shorter than its transient, an event after its end),
+    Checks: the timing (:func:`timing_warnings`: a run shorter than its transient, an event after its end), the
+    plant engine's own warnings (``exp.engine.warnings``: the MuJoCo engine's collision meshes left out),
     the start near a joint limit (within :data:`NEAR_LIMIT` of the range) or a singularity
     (sigma_min(J) below :data:`NEAR_SINGULAR` x the threshold); the end effector's start under the base
     plane (z < 0 in the root frame); the trajectory beyond reach (IK fails), near a singularity, or
@@ -169,6 +170,7 @@ def preflight_warnings(exp: Any, report: PathReport | None = None) -> list[str]:
     if report is None:
         report = follow_trajectory(exp)
     out: list[str] = timing_warnings(exp)
+    out += list(getattr(getattr(exp, "engine", None), "warnings", ()))  # the plant engine's (e.g. meshes left out)
     ang = joint_angles(robot, exp.q0)
     names = _joint_names_v(robot)
     for j in robot.model.joints[1:]:

@@ -282,3 +282,48 @@ def test_urdf_friction_twice_is_refused(tmp_path, capsys):
     both = ["--set", "plant.friction={type: urdf}", "--set", "plant.engine={type: mujoco, urdf_dynamics: true}"]
     assert main([*args, *both]) == 2
     assert "plant.engine.urdf_dynamics" in capsys.readouterr().err
+
+
+def test_a_collision_mesh_mujoco_cannot_read_stops_before_any_run(tmp_path, capsys):
+    """A corrupt STL in the arm's <collision>: one line naming the URDF and MuJoCo's reason, exit 2, no run folder."""
+    from nrftc.cli import main
+
+    from .conftest import TWO_LINK
+
+    text = TWO_LINK.read_text().replace(
+        '<link name="link1">',
+        '<link name="link1">\n    <collision><geometry><mesh filename="broken.stl"/></geometry></collision>',
+        1,
+    )
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(text)
+    (tmp_path / "broken.stl").write_text("solid nothing\nnot an stl\n")
+    out = tmp_path / "run"
+    scene = "scene={objects: [{type: plane, pos: [0, -1, 0]}]}"
+    args = ["run", str(PAPER), "--set", f"robot.urdf={urdf}", "--set", "plant.engine=mujoco", "--set", scene]
+    assert main([*args, "--no-html", "--no-figures", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"nrftc: error: {urdf}: MuJoCo cannot load this description: ") and "\n" not in err
+    assert "broken.stl" in err
+    assert not out.exists()
+
+
+def test_a_collision_mesh_mujoco_cannot_read_is_left_out_with_a_warning(tmp_path, capsys):
+    """A .dae <collision> mesh: the run goes on without it, and says so in one warning line before it starts."""
+    from nrftc.cli import main
+
+    from .conftest import TWO_LINK
+
+    text = TWO_LINK.read_text().replace(
+        '<link name="link1">',
+        '<link name="link1">\n    <collision><geometry><mesh filename="part.dae"/></geometry></collision>',
+        1,
+    )
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(text)
+    (tmp_path / "part.dae").write_text("<COLLADA/>\n")
+    scene = "scene={objects: [{type: plane, pos: [0, -1, 0]}]}"
+    args = ["run", str(PAPER), "--set", f"robot.urdf={urdf}", "--set", "plant.engine=mujoco", "--set", scene]
+    assert main([*args, "--set", "sim.T=0.01", "--no-html", "--no-figures", "--out", str(tmp_path / "r")]) == 0
+    warned = [x for x in capsys.readouterr().out.splitlines() if x.startswith("warning:") and "part.dae" in x]
+    assert len(warned) == 1 and "is a .dae file: MuJoCo reads .stl, .obj, .msh" in warned[0], warned

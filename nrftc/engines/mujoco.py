@@ -273,6 +273,8 @@ class MujocoEngine(Engine):
         import_mujoco()
         super().__init__(params, path, context)
         self._cache: dict[int, tuple[Any, Any, int]] = {}
+        #: one-line warnings of the build (collision meshes left out), shown before a run
+        self.warnings: list[str] = []
         self._path = path
         if context is not None and getattr(context, "model", None) is not None:
             self.build(context.model)  # a description MuJoCo cannot load fails here, before any run
@@ -283,7 +285,9 @@ class MujocoEngine(Engine):
         robot = getattr(ctx, "robot", None)
         scene = getattr(ctx, "scene", None)
         geoms = scene_geoms(scene) if scene else []
-        arm = arm_geoms(robot, model) if (scene and self.params["collision"] and robot is not None) else []
+        arm = (
+            arm_geoms(robot, model, self.warnings) if (scene and self.params["collision"] and robot is not None) else []
+        )
         opts = MjcfOptions(
             timestep=dt,
             integrator=_NATIVE.get(self.params["integrator"], "RK4"),

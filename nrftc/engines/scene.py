@@ -157,11 +157,12 @@ def _mesh_resolver(path: Path) -> Any:
     return resolve
 
 
-def arm_geoms(robot: Any, model: pin.Model) -> list[Geom]:
+def arm_geoms(robot: Any, model: pin.Model, dropped: list[str] | None = None) -> list[Geom]:
     """The collision geoms of the arm: each ``<collision>`` of the robot's URDF on the body that carries
     its link in ``model`` (a locked link's on the body it is welded to), at the link frame's placement.
 
-    Meshes MuJoCo cannot read (``.dae``, missing files) are dropped; an MJCF robot gives no geoms.
+    Meshes MuJoCo cannot read (``.dae``, missing files) are dropped, each with a one-line reason appended to
+    ``dropped`` when given; an MJCF robot gives no geoms.
     """
     loaded = getattr(robot, "_loaded", None)
     root = _description_root(loaded)
@@ -181,7 +182,16 @@ def arm_geoms(robot: Any, model: pin.Model) -> list[Geom]:
             M = frame.placement * _origin(col.find("origin"))
             shape = geometry[0]
             if shape.tag == "mesh":
-                shape.set("filename", resolve(shape.get("filename", "")))
+                given = shape.get("filename", "")
+                found = resolve(given)
+                shape.set("filename", found)
+                why = "not found" if not found else ""
+                if found and Path(found).suffix.lower() not in MESH_FORMATS:
+                    why = f"is a {Path(found).suffix} file: MuJoCo reads {', '.join(MESH_FORMATS)}"
+                if why and dropped is not None:
+                    dropped.append(
+                        f"{loaded.path}: collision mesh {given!r} of link {lname!r} {why}; left out of the MuJoCo model"
+                    )
             g = _urdf_geom(shape, f"{lname}_collision_{k}", int(frame.parentJoint), M)
             if g is not None:
                 out.append(g)
