@@ -88,6 +88,12 @@ class MujocoBackend:
         mj_model: the ``mujoco.MjModel`` written from ``plant.model`` (joints in the same order).
         integrator: nrftc's integrator name (``sim.integrator``) for ``native`` None.
         native: a MuJoCo integrator name (``RK4``, ``implicitfast``, ...) to step with ``mj_step``, or None.
+
+    Attributes:
+        nq, nv: the Pinocchio model's sizes; t: the backend's time [s].
+        model, data: the ``MjModel`` and its ``MjData`` (MuJoCo's qpos (nv,) holds one angle per hinge).
+        contact: the :class:`Contact` at the last step's start state (:data:`NO_CONTACT` without contacts).
+        record_contacts: ``(buf, k, now=False)`` writing :attr:`contact` into log row k, or None (no contacts).
     """
 
     def __init__(self, plant: Plant, mj_model: Any, integrator: str = "rk4", native: str | None = None):
