@@ -123,7 +123,8 @@ class MujocoBackend:
         if native is None and integrator == "rk4" and jit_enabled():
             from .mjstep import make_mujoco_rk4
 
-            self._fast = make_mujoco_rk4(plant, self._mj, mj_model, self.data, self._first_stage)
+            first = self._first_stage if self._contacts else None
+            self._fast = make_mujoco_rk4(plant, self._mj, mj_model, self.data, first)
         self._f6 = np.zeros(6)
         self._stage = 0
         self.contact = NO_CONTACT
