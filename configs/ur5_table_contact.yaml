@@ -1,4 +1,4 @@
-# UR5 on MuJoCo with contacts: the tool flange is lowered onto a table, slides 8 cm along it pressing 3 mm
+# UR5 on MuJoCo with contacts: the tool flange is lowered onto a table, slides 8 cm along it pressing 2 mm
 # into it (a target below the table top), and lifts off. NRFTC and the LSMC baseline side by side: how each
 # handles a constraint its model does not know (the controllers' model has no table; the contact force is an
 # unmodelled disturbance). The normal force is bounded by the torque clamp (sim.torque_limits).
