@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -330,6 +330,7 @@ def load_robot(
     posture: str | dict[str, float] | None = None,
     srdf: str | os.PathLike | None = None,
     inertia: str = "repair",
+    loader: Callable[..., LoadedModel] = load_models,
 ) -> Robot:
     """Load an arm (one chain of any robot tree) from a URDF, xacro or MJCF file or a shipped robot.
 
@@ -348,11 +349,13 @@ def load_robot(
         posture: the locked joints' positions: an SRDF posture name or joint -> position [rad or m].
         srdf: an SRDF file (default: one beside the robot file).
         inertia: what to do with a non-physical link inertia on the chain: ``repair``, ``strict``, ``as_is``.
+        loader: the function that reads the description, with :func:`nrftc.urdf_loader.load_models`' arguments
+            (default that function; :meth:`nrftc.urdf_loader.ModelCache.load` parses each file once).
 
     Raises:
         URDFError, RobotNotFound, FrameNotFound, JointNotFound, TaskError: bad input, one line each.
     """
-    loaded = load_models(
+    loaded = loader(
         urdf,
         locked_joints=locked_joints,
         package_dirs=list(package_dirs) if package_dirs else None,

@@ -25,12 +25,14 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -295,6 +297,21 @@ class LoadedModel:
     links: dict[str, pin.Inertia] = field(default_factory=dict)
     requested: tuple[str, ...] = ()
 
+    def copy(self) -> LoadedModel:
+        """A copy whose edited parts are its own: model, visual model, missing meshes, locks, link inertias.
+
+        Model error edits a model in place; a copy lets a cache hand the same load to many experiments.
+        The parts nothing edits (the full model, chain, SRDF, findings, shipped entry) are shared.
+        """
+        return replace(
+            self,
+            model=self.model.copy(),
+            visual_model=self.visual_model.copy(),
+            missing_meshes=list(self.missing_meshes),
+            locked=dict(self.locked),
+            links={name: inertia.copy() for name, inertia in self.links.items()},
+        )
+
 
 def link_inertias(xml: str) -> dict[str, pin.Inertia]:
     """Each link's spatial inertia in its own link frame, from the URDF's ``<inertial>`` blocks.
@@ -418,6 +435,66 @@ def load_models(
         links,
         tuple(requested),
     )
+
+
+class ModelCache:
+    """Loaded robot models kept for reuse within a process: each description is parsed once per load arguments.
+
+    :meth:`load` takes :func:`load_models`' arguments and returns a :meth:`LoadedModel.copy` of the first load
+    with those arguments, so every caller can edit its models (model error) without touching the cached ones.
+    An entry is keyed by the file's path and its modification time and size: an edited file is parsed again.
+    Thread-safe (a ``dask worker`` runs several threads): one lock, held while a description is parsed, so
+    two threads asking for the same robot parse it once. Pass its :meth:`load` as ``loader`` to
+    :func:`nrftc.robot.load_robot`, or the cache as ``models`` to :func:`nrftc.config.build_experiment`.
+
+    Args:
+        loader: the function that parses (default :func:`load_models`; a test may count its calls).
+        max_entries: entries kept; the cache is emptied when a new one would exceed it.
+
+    Attributes:
+        parses: how many loads parsed a description (misses); every other :meth:`load` was a hit.
+    """
+
+    def __init__(self, loader: Callable[..., LoadedModel] | None = None, max_entries: int = 64) -> None:
+        self._loader = loader if loader is not None else load_models
+        self._max = max_entries
+        self._entries: dict[tuple, LoadedModel] = {}
+        self._lock = threading.Lock()
+        self.parses = 0
+
+    def load(
+        self,
+        urdf: str | os.PathLike,
+        locked_joints: dict[str, float] | list[str] | tuple[str, ...] | None = None,
+        package_dirs: Sequence[str | os.PathLike] | None = None,
+        **chain: Any,
+    ) -> LoadedModel:
+        """:func:`load_models` ``(urdf, locked_joints, package_dirs, **chain)``, parsed once: a copy of the cached load.
+
+        Raises:
+            what :func:`load_models` raises (a failed load is not cached).
+        """
+        path = str(urdf)
+        try:
+            st = os.stat(path)
+            stamp: tuple = (st.st_mtime_ns, st.st_size)
+        except OSError:  # a shipped robot's name
+            stamp = ()
+        key = (path, stamp, repr(locked_joints), repr(package_dirs), repr(sorted(chain.items())))
+        with self._lock:
+            hit = self._entries.get(key)
+            if hit is None:
+                hit = self._loader(urdf, locked_joints=locked_joints, package_dirs=package_dirs, **chain)
+                self.parses += 1
+                if len(self._entries) >= self._max:
+                    self._entries.clear()
+                self._entries[key] = hit
+            return hit.copy()
+
+    def clear(self) -> None:
+        """Forget every entry (the parse count stays)."""
+        with self._lock:
+            self._entries.clear()
 
 
 def _read_description(urdf: str | os.PathLike, package_dirs: Sequence[str | os.PathLike] | None):

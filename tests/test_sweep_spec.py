@@ -216,22 +216,67 @@ def test_reachability_is_checked_as_nrftc_check_does(tmp_path):
         resolve_points(prep, pts, reachability=5)
 
 
-def test_robot_cache_gives_every_experiment_a_fresh_model():
+def test_the_model_cache_gives_every_experiment_a_fresh_model():
     from nrftc.config import apply_overrides, build_experiment, load_yaml
-    from nrftc.sweep.worker import robot_cache
+    from nrftc.urdf_loader import ModelCache
 
     raw = load_yaml(BASE)
+    models = ModelCache()
 
-    def build(scale):
+    def build(scale, cache=None):
         cfg = apply_overrides(raw, [f"robot.model_error.mass_scale={scale}"])
-        return build_experiment(cfg, source=BASE, base_dir=str(Path(BASE).parent))
+        return build_experiment(cfg, source=BASE, base_dir=str(Path(BASE).parent), models=cache)
 
     fresh = [m.mass for m in build(1.0).robot.model.inertias]
-    with robot_cache():
-        scaled = build(0.5)  # model error edits the controller's model in place
-        again = build(1.0)
+    scaled = build(0.5, models)  # model error edits the controller's model in place
+    again = build(1.0, models)
+    assert models.parses == 1
     assert [m.mass for m in scaled.robot.model.inertias][1:] == [0.5 * m for m in fresh[1:]]
     assert [m.mass for m in again.robot.model.inertias] == fresh
+
+
+def test_an_edited_robot_file_is_parsed_again(tmp_path):
+    from nrftc.urdf_loader import ModelCache
+
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(URDF.read_text())
+    models = ModelCache()
+    first = models.load(urdf)
+    models.load(urdf)
+    urdf.write_text(URDF.read_text().replace('<robot name="', '<robot name="b'))
+    assert models.load(urdf).name != first.name and models.parses == 2
+
+
+def test_a_sweep_parses_its_robot_once_per_process(tmp_path):
+    """N points on one URDF: one parse on the client, one per worker process however many threads run batches."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from nrftc.sweep.execute import _job
+    from nrftc.sweep.worker import point_payload, run_batch
+    from nrftc.urdf_loader import ModelCache, load_models
+
+    parsed: dict[str, list[str]] = {"client": [], "worker": []}
+
+    def counting(side):
+        def load(urdf, *args, **kw):
+            parsed[side].append(str(urdf))
+            return load_models(urdf, *args, **kw)
+
+        return load
+
+    radii = [0.05, 0.08, 0.1, 0.12, 0.15, 0.18]
+    spec = parse_sweep(sweep(set={"sim.T": 0.01}, axes=[{"key": "trajectory.radius", "values": radii}]))
+    prep = prepare(spec, tmp_path, models=ModelCache(loader=counting("client")))
+    pts = expand(prep)
+    resolve_points(prep, pts)
+    assert len(pts) == len(radii) and len(parsed["client"]) == 1
+
+    worker = ModelCache(loader=counting("worker"))  # one worker process, its threads sharing the cache
+    batches = [[point_payload(p) for p in pts[k::3]] for k in range(3)]
+    with ThreadPoolExecutor(3) as pool:
+        rows = [r for batch in pool.map(lambda b: run_batch(_job(prep), b, worker), batches) for r in batch]
+    assert len(parsed["worker"]) == 1 and worker.parses == 1
+    assert len(rows) == len(radii) * len(prep.selected) and all(r["status"] == "ok" for r in rows)
 
 
 def test_a_point_that_cannot_be_built_on_a_worker_gives_failed_rows():

@@ -33,6 +33,7 @@ from ..exceptions import (
 from ..params import as_vector
 from ..robot import Robot, load_robot
 from ..scenario import Experiment
+from ..urdf_loader import ModelCache, load_models
 from .sections import MAX_NAME, ExperimentConfig, PlantSection, RobotSection, SimSection, StartSection
 from .start import has_continuous, joint_map, q_from_joint_map
 from .yaml_io import apply_overrides, load_yaml
@@ -51,13 +52,16 @@ def resolve_urdf(value: str, base_dir: Path) -> str:
     return value
 
 
-def load_config_robot(spec: RobotSection, base_dir: Path, source: str = "") -> tuple[Robot, RobotSection]:
+def load_config_robot(
+    spec: RobotSection, base_dir: Path, source: str = "", models: ModelCache | None = None
+) -> tuple[Robot, RobotSection]:
     """Load the robot a ``robot`` section names.
 
     Args:
         spec: the validated ``robot`` section.
         base_dir: folder that ``urdf`` and ``package_dirs`` are relative to (the config's folder).
         source: the config file, named in errors.
+        models: a :class:`~nrftc.urdf_loader.ModelCache` to load through (default: parse the file).
 
     Returns:
         ``(robot, resolved)``: the :class:`~nrftc.robot.Robot` (no model error applied) and the
@@ -86,6 +90,7 @@ def load_config_robot(spec: RobotSection, base_dir: Path, source: str = "") -> t
             posture=spec.posture,
             srdf=srdf,
             inertia=spec.inertia,
+            loader=load_models if models is None else models.load,
         )
     except FrameNotFound as err:
         if getattr(err, "what", "") == "base link":
@@ -229,27 +234,34 @@ def _q_list(value: Any, robot: Robot, path: str) -> np.ndarray:
         raise ConfigError(path, value, f"{err.expected}{hint}") from err
 
 
-def build_experiment(config: Mapping, source: str = "", base_dir: str | os.PathLike | None = None) -> Experiment:
+def build_experiment(
+    config: Mapping,
+    source: str = "",
+    base_dir: str | os.PathLike | None = None,
+    models: ModelCache | None = None,
+) -> Experiment:
     """Validate a config dict and build every object it names (nothing is simulated).
 
     Args:
         config: the parsed config.
         source: the file it came from (named in errors).
         base_dir: folder that relative paths are resolved against (the config's folder).
+        models: a :class:`~nrftc.urdf_loader.ModelCache` that loads the robot (a sweep builds many
+            experiments on one robot file and parses it once); default: parse the file.
 
     Raises:
         ConfigError (and the other :class:`~nrftc.exceptions.NrftcError` types): the first fault,
         with its key path and ``source``.
     """
     try:
-        return _build(config, source, Path(base_dir) if base_dir else Path.cwd())
+        return _build(config, source, Path(base_dir) if base_dir else Path.cwd(), models)
     except ConfigError as err:
         if err.source or not source:
             raise
         raise err.with_source(source) from err
 
 
-def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
+def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | None) -> Experiment:
     from ..controller import build_controller
     from ..disturbances import make_disturbance
     from ..human_forces import make_human_force
@@ -261,7 +273,7 @@ def _build(config: Mapping, source: str, base_dir: Path) -> Experiment:
         config = {**config, "name": Path(source).stem if source else "experiment"}
     cfg = ExperimentConfig.parse(config, "")
 
-    robot, robot_spec = load_config_robot(cfg.robot, base_dir, source)
+    robot, robot_spec = load_config_robot(cfg.robot, base_dir, source, models)
     me = cfg.robot.model_error
     plant_model = apply_model_error(
         robot,

@@ -187,7 +187,7 @@ def _timed(prep: Prepared, cfg: dict, steps: int, cdt: float) -> tuple[float, li
     sim = dict(cfg.get("sim") or {})
     cut = dict(cfg, sim={**sim, "T": steps * cdt})
     t0 = time.process_time()
-    exp = build_experiment(cut, source=prep.spec.base_source, base_dir=prep.spec.base_dir)
+    exp = build_experiment(cut, source=prep.spec.base_source, base_dir=prep.spec.base_dir, models=prep.models)
     ctrls = exp.build_controllers()
     build = time.process_time() - t0
     runs = []
@@ -213,8 +213,8 @@ def calibrate(prep: Prepared, point: Point) -> Calibration:
     Returns:
         The :class:`Calibration` (cached: a second call for the same sweep base measures nothing).
     """
+    from ..config import build_experiment
     from ..kernels import warm
-    from .worker import robot_cache
 
     key = _key(prep)
     hit = _CALIBRATIONS.get(key)
@@ -223,22 +223,19 @@ def calibrate(prep: Prepared, point: Point) -> Calibration:
     warm()
     t_start, cpu_start = time.perf_counter(), time.process_time()
     cfg = json.loads(json.dumps(point.config))
-    with robot_cache():
-        from ..config import build_experiment
-
-        t0 = time.process_time()
-        exp = build_experiment(cfg, source=prep.spec.base_source, base_dir=prep.spec.base_dir)
-        exp.build_controllers()
-        build = time.process_time() - t0
-        cdt = float(exp.sim.control_dt)
-        n_max = max(1, int(exp.sim.n_control))
-        _timed(prep, cfg, min(10, n_max), cdt)  # warm-up: whatever the first run of a process loads
-        n1, n2 = (min(n, n_max) for n in PROBE_STEPS)
-        probes = {}
-        for n in sorted({n1, n2}):
-            tries = [_timed(prep, cfg, n, cdt) for _ in range(2)]
-            build = min([build] + [b for b, _ in tries])
-            probes[n] = [min(r[i] for _, r in tries) for i in range(len(tries[0][1]))]
+    t0 = time.process_time()
+    exp = build_experiment(cfg, source=prep.spec.base_source, base_dir=prep.spec.base_dir, models=prep.models)
+    exp.build_controllers()
+    build = time.process_time() - t0
+    cdt = float(exp.sim.control_dt)
+    n_max = max(1, int(exp.sim.n_control))
+    _timed(prep, cfg, min(10, n_max), cdt)  # warm-up: whatever the first run of a process loads
+    n1, n2 = (min(n, n_max) for n in PROBE_STEPS)
+    probes = {}
+    for n in sorted({n1, n2}):
+        tries = [_timed(prep, cfg, n, cdt) for _ in range(2)]
+        build = min([build] + [b for b, _ in tries])
+        probes[n] = [min(r[i] for _, r in tries) for i in range(len(tries[0][1]))]
     if n2 > n1:
         step = tuple(max(b - a, 0.0) / (n2 - n1) for a, b in zip(probes[n1], probes[n2]))
         fixed = tuple(max(a - n1 * s, 0.0) for a, s in zip(probes[n1], step))

@@ -217,7 +217,7 @@ def probe_seconds(prep: Prepared, point: Point, steps: tuple[int, int] = (100, 2
 def _steps_of(prep: Prepared, point: Point) -> int:
     from ..config import build_experiment
 
-    exp = build_experiment(point.config, source=prep.spec.base_source, base_dir=prep.spec.base_dir)
+    exp = build_experiment(point.config, source=prep.spec.base_source, base_dir=prep.spec.base_dir, models=prep.models)
     return int(exp.sim.n_control)
 
 

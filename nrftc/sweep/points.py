@@ -25,8 +25,10 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import ConfigError
+from ..urdf_loader import ModelCache
 from .spec import PER_AXIS_METRICS, SweepError, SweepPointError, SweepSpec, _suggest, format_override
 from .urdf_variants import is_urdf_key, masses_for, write_variant
+from .worker import process_models
 
 _BY_NAME = re.compile(r"^controllers\[([^\]]*[^\]\d][^\]]*)\]")
 _SALT_RANDOM = 0x5357454550  # "SWEEP": the stream that draws random/latin combinations
@@ -71,6 +73,8 @@ class Prepared:
         task_axes: the task axis names of the base robot.
         variant_dir: folder for ``urdf.mass`` copies.
         base_T: the base experiment's ``sim.T`` (with ``set``) [s].
+        models: the robot models the client builds the points from (each robot file parsed once;
+            default: this process's :func:`~nrftc.sweep.worker.process_models`).
     """
 
     spec: SweepSpec
@@ -79,6 +83,7 @@ class Prepared:
     task_axes: tuple[str, ...]
     variant_dir: Path
     base_T: float | None = None
+    models: ModelCache = field(default_factory=process_models, repr=False, compare=False)
 
 
 def translate_key(key: str, names: Sequence[str], where: str, source: str = "") -> str:
@@ -121,20 +126,27 @@ def _base_with_set(spec: SweepSpec, names: Sequence[str] | None) -> dict:
         raise SweepPointError("set", err, spec.source) from err
 
 
-def prepare(spec: SweepSpec, variant_dir: str | Path) -> Prepared:
+def prepare(spec: SweepSpec, variant_dir: str | Path, models: ModelCache | None = None) -> Prepared:
     """Build the base experiment (with ``set``) once: learn the controller names and check the subset.
+
+    Args:
+        spec: the sweep.
+        variant_dir: folder for ``urdf.mass`` copies.
+        models: the robot models to build from (default: this process's, :func:`~nrftc.sweep.worker.process_models`).
 
     Raises:
         SweepError and other ConfigError: a bad base config, ``set``, controller subset or metric axis.
     """
     from ..config import build_experiment
 
+    models = process_models() if models is None else models
     plain = [s for s in spec.set if not _BY_NAME.match(s.partition("=")[0].strip())]
     cfg = _base_with_set(SweepSpec(**{**spec.__dict__, "set": plain}), None)
-    exp = build_experiment(cfg, source=spec.base_source, base_dir=spec.base_dir)
+    exp = build_experiment(cfg, source=spec.base_source, base_dir=spec.base_dir, models=models)
     names = [n for n, _ in exp.controller_specs]
     if len(plain) != len(spec.set):  # `set` addresses controllers by name: build again with them
-        exp = build_experiment(_base_with_set(spec, names), source=spec.base_source, base_dir=spec.base_dir)
+        cfg = _base_with_set(spec, names)
+        exp = build_experiment(cfg, source=spec.base_source, base_dir=spec.base_dir, models=models)
         names = [n for n, _ in exp.controller_specs]
     selected = list(names)
     if spec.controllers:
@@ -171,7 +183,7 @@ def prepare(spec: SweepSpec, variant_dir: str | Path) -> Prepared:
             )
     for i, axis in enumerate(spec.axes):
         translate_key(axis.key, names, f"axes[{i}].key", spec.source)
-    return Prepared(spec, names, selected, axes_names, Path(variant_dir), float(exp.sim.T))
+    return Prepared(spec, names, selected, axes_names, Path(variant_dir), float(exp.sim.T), models)
 
 
 class Combinations(Sequence):
@@ -376,7 +388,13 @@ def _reach_key(resolved: dict) -> str:
 
 
 def resolve_points(
-    prep: Prepared, points: Sequence[Point], *, reachability: int = 0, progress=None, timing: dict | None = None
+    prep: Prepared,
+    points: Sequence[Point],
+    *,
+    reachability: int = 0,
+    progress=None,
+    timing: dict | None = None,
+    models: ModelCache | None = None,
 ) -> None:
     """Build (validate) every point's experiment and fill its config and hash.
 
@@ -387,40 +405,40 @@ def resolve_points(
             as ``nrftc check`` does (200 samples; once per distinct arm, task, trajectory, start and T).
         progress: optional callable ``(done, total)``.
         timing: if given, ``timing["reachability"]`` accumulates the seconds the reachability checks took.
+        models: the robot models to build from (default ``prep.models``: each robot file parsed once).
 
     Raises:
         SweepPointError: the first point whose config does not validate (or, with ``reachability``,
             whose trajectory is out of reach), naming the point and its axis values.
     """
     from ..config import build_experiment
-    from .worker import robot_cache
 
     spec = prep.spec
+    models = prep.models if models is None else models
     reached: set[str] = set()
-    with robot_cache():
-        for k, p in enumerate(points):
-            p.config = point_config(prep, p)
-            shown = ", ".join(f"{c}={v!r}" for c, v in p.values.items()) or "no axes"
-            try:
-                exp = build_experiment(p.config, source=spec.base_source, base_dir=spec.base_dir)
-            except ConfigError as err:
-                raise SweepPointError(f"point {p.id} ({shown})", err, spec.source) from err
-            p.hash = config_hash(exp.resolved)
-            p.steps = int(exp.sim.n_control)
-            if reachability and (key := _reach_key(exp.resolved)) not in reached:
-                from ..checks import reachability_report
+    for k, p in enumerate(points):
+        p.config = point_config(prep, p)
+        shown = ", ".join(f"{c}={v!r}" for c, v in p.values.items()) or "no axes"
+        try:
+            exp = build_experiment(p.config, source=spec.base_source, base_dir=spec.base_dir, models=models)
+        except ConfigError as err:
+            raise SweepPointError(f"point {p.id} ({shown})", err, spec.source) from err
+        p.hash = config_hash(exp.resolved)
+        p.steps = int(exp.sim.n_control)
+        if reachability and (key := _reach_key(exp.resolved)) not in reached:
+            from ..checks import reachability_report
 
-                t0 = time.perf_counter()
-                ok, lines = reachability_report(exp, samples=reachability)
-                if timing is not None:
-                    timing["reachability"] = timing.get("reachability", 0.0) + time.perf_counter() - t0
-                if not ok:
-                    fault = next((ln for ln in lines if ln.startswith("IK failed")), "IK failed")
-                    raise SweepPointError(
-                        f"point {p.id} ({shown})",
-                        ConfigError("trajectory", "...", f"not reachable: {fault}"),
-                        spec.source,
-                    )
-                reached.add(key)
-            if progress is not None:
-                progress(k + 1, len(points))
+            t0 = time.perf_counter()
+            ok, lines = reachability_report(exp, samples=reachability)
+            if timing is not None:
+                timing["reachability"] = timing.get("reachability", 0.0) + time.perf_counter() - t0
+            if not ok:
+                fault = next((ln for ln in lines if ln.startswith("IK failed")), "IK failed")
+                raise SweepPointError(
+                    f"point {p.id} ({shown})",
+                    ConfigError("trajectory", "...", f"not reachable: {fault}"),
+                    spec.source,
+                )
+            reached.add(key)
+        if progress is not None:
+            progress(k + 1, len(points))

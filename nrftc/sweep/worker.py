@@ -4,76 +4,31 @@ Each point is built with :func:`nrftc.config.build_experiment` from its config a
 is run with :func:`nrftc.experiment.run_controller`, the function ``nrftc run`` uses, so a row's
 metrics equal those of ``nrftc run BASE --set ...`` bit for bit. No figures, no replay, no files.
 
-Each worker process loads each robot once: :func:`robot_cache` keeps the loaded URDF models of
-the process and hands every experiment its own copy of the ``pin.Model`` (model error edits the
-copy in place, never the cached one).
+Each worker process loads each robot once: :func:`process_models` is the process's
+:class:`~nrftc.urdf_loader.ModelCache`, passed to every ``build_experiment``; it hands every experiment its
+own copy of the ``pin.Model`` (model error edits the copy in place, never the cached one).
 """
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import json
 import math
 import os
 import socket
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
+from ..urdf_loader import ModelCache
 from .spec import PER_AXIS_METRICS
 
-_CACHE: dict[tuple, Any] = {}
-_ORIGINAL: Any = None
-_DEPTH = 0
+#: This process's loaded robot models: every batch a worker runs (and the client's own builds) parse a robot once.
+_PROCESS_MODELS = ModelCache()
 
 
-def _cached_load_models(urdf, locked_joints=None, package_dirs=None, **chain: Any):
-    path = str(urdf)
-    try:
-        st = os.stat(path)
-        stamp: tuple = (st.st_mtime_ns, st.st_size)
-    except OSError:
-        stamp = ()
-    key = (path, stamp, repr(locked_joints), repr(package_dirs), repr(sorted(chain.items())))
-    hit = _CACHE.get(key)
-    if hit is None:
-        hit = _ORIGINAL(urdf, locked_joints=locked_joints, package_dirs=package_dirs, **chain)
-        if len(_CACHE) > 64:
-            _CACHE.clear()
-        _CACHE[key] = hit
-    return dataclasses.replace(
-        hit,
-        model=hit.model.copy(),
-        visual_model=hit.visual_model.copy(),
-        missing_meshes=list(hit.missing_meshes),
-        locked=dict(hit.locked),
-        links={name: inertia.copy() for name, inertia in hit.links.items()},
-    )
-
-
-@contextlib.contextmanager
-def robot_cache() -> Iterator[None]:
-    """Within the block, ``nrftc.robot.load_robot`` reuses the URDF models loaded before in this process.
-
-    Every call still gets its own model copy, so results are those of a fresh load.
-    """
-    global _ORIGINAL, _DEPTH
-    from .. import robot as robot_mod
-
-    if not hasattr(robot_mod, "load_models"):  # pragma: no cover - a loader without this hook: no cache
-        yield
-        return
-    if _DEPTH == 0:
-        _ORIGINAL = robot_mod.load_models
-        robot_mod.load_models = _cached_load_models
-    _DEPTH += 1
-    try:
-        yield
-    finally:
-        _DEPTH -= 1
-        if _DEPTH == 0:
-            robot_mod.load_models = _ORIGINAL
+def process_models() -> ModelCache:
+    """The :class:`~nrftc.urdf_loader.ModelCache` of this process (shared by its threads; thread-safe)."""
+    return _PROCESS_MODELS
 
 
 def worker_name() -> str:
@@ -136,8 +91,15 @@ def _one_line(err: BaseException) -> str:
     return f"{type(err).__name__}: {text[0] if text else ''}"
 
 
-def run_point(job: Mapping[str, Any], point: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """Run one point; one row per selected controller (status ``failed`` rows if it cannot be built)."""
+def run_point(
+    job: Mapping[str, Any], point: Mapping[str, Any], models: ModelCache | None = None
+) -> list[dict[str, Any]]:
+    """Run one point; one row per selected controller (status ``failed`` rows if it cannot be built).
+
+    Args:
+        job, point: as :func:`run_batch` takes them.
+        models: the robot models to build from (default: this process's, :func:`process_models`).
+    """
     from ..config import build_experiment
     from ..experiment import run_controller
 
@@ -155,7 +117,12 @@ def run_point(job: Mapping[str, Any], point: Mapping[str, Any]) -> list[dict[str
     who = worker_name()
     t0 = time.perf_counter()
     try:
-        exp = build_experiment(point["config"], source=job["base_source"], base_dir=job["base_dir"])
+        exp = build_experiment(
+            point["config"],
+            source=job["base_source"],
+            base_dir=job["base_dir"],
+            models=process_models() if models is None else models,
+        )
         ctrls = exp.build_controllers()
     except Exception as err:  # one bad point must not stop the sweep: its rows say why
         for name in job["selected"]:
@@ -197,7 +164,9 @@ def run_point(job: Mapping[str, Any], point: Mapping[str, Any]) -> list[dict[str
     return rows
 
 
-def run_batch(job: Mapping[str, Any], points: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+def run_batch(
+    job: Mapping[str, Any], points: Sequence[Mapping[str, Any]], models: ModelCache | None = None
+) -> list[dict[str, Any]]:
     """Run a batch of points in this process (the Dask task); returns their rows, in point order.
 
     Args:
@@ -205,11 +174,13 @@ def run_batch(job: Mapping[str, Any], points: Sequence[Mapping[str, Any]]) -> li
             ``task_axes``, ``success`` thresholds.
         points: the points, as dicts (``id``, ``combo``, ``repeat``, ``seed``, ``values``,
             ``config``, ``hash``).
+        models: the robot models to build from (default: this process's, :func:`process_models`: a
+            worker parses each robot file once, however many batches it runs).
     """
+    models = process_models() if models is None else models
     rows: list[dict[str, Any]] = []
-    with robot_cache():
-        for p in points:
-            rows.extend(run_point(job, p))
+    for p in points:
+        rows.extend(run_point(job, p, models))
     return rows
 
 

@@ -19,7 +19,7 @@ from ..manifest import MANIFEST, RunManifest, _alive, read_manifest
 from ..sweep import results as res
 from ..sweep.execute import _Starter
 from ..sweep.points import config_hash
-from ..sweep.worker import robot_cache, run_batch
+from ..sweep.worker import run_batch
 from .objective import param_violations, score
 from .spec import TuneError, TuneSpec, check_budget, load_tune, parse_tune
 from .study import (
@@ -128,7 +128,7 @@ def _payloads(setup: Setup, number: int, params: dict[str, Any]) -> list[dict[st
     out = []
     for j, s in enumerate(spec.scenarios):
         cfg = trial_config(setup, s.name, params)
-        exp = build_experiment(cfg, source=spec.base_source, base_dir=spec.base_dir)
+        exp = build_experiment(cfg, source=spec.base_source, base_dir=spec.base_dir, models=setup.models)
         ov = [*setup.scenario_ov[s.name], *_param_ov(setup, params)]  # `nrftc run BASE --set ...` reruns it
         out.append(
             {
@@ -211,21 +211,20 @@ def drive(
             study.sampler = make_sampler(spec, _batch_seed(spec.seed, len(study.trials)))
             in_flight = [study.ask(dists) for _ in range(k)]
             work: dict[int, tuple[Any, dict[str, Any], list[dict[str, Any]]]] = {}
-            with robot_cache():
-                for tr in in_flight:
-                    params = dict(tr.params)
-                    broken = param_violations(spec, params, L)
-                    reason = "; ".join(f"{c} broken (by {v:.4g})" for c, v in broken.items())
-                    if not reason:
-                        try:
-                            work[tr.number] = (tr, params, _payloads(setup, tr.number, params))
-                        except ConfigError as err:
-                            reason = _one_line(err)
-                    if reason:
-                        tr.set_user_attr("reason", reason)
-                        study.tell(tr, state=TrialState.PRUNED)
-                        result.n_run += 1
-                        say(f"trial {tr.number} [{finished()}/{target}] {_describe(params)}: pruned ({reason})")
+            for tr in in_flight:
+                params = dict(tr.params)
+                broken = param_violations(spec, params, L)
+                reason = "; ".join(f"{c} broken (by {v:.4g})" for c, v in broken.items())
+                if not reason:
+                    try:
+                        work[tr.number] = (tr, params, _payloads(setup, tr.number, params))
+                    except ConfigError as err:
+                        reason = _one_line(err)
+                if reason:
+                    tr.set_user_attr("reason", reason)
+                    study.tell(tr, state=TrialState.PRUNED)
+                    result.n_run += 1
+                    say(f"trial {tr.number} [{finished()}/{target}] {_describe(params)}: pruned ({reason})")
             futures = {}
             if work:
                 if client is None:

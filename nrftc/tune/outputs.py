@@ -114,7 +114,7 @@ def best_config(setup: Setup, params: dict[str, Any]) -> dict:
 
     spec = setup.spec
     raw = trial_config(setup, None, params)
-    exp = build_experiment(raw, source=spec.base_source, base_dir=spec.base_dir)
+    exp = build_experiment(raw, source=spec.base_source, base_dir=spec.base_dir, models=setup.models)
     resolved = canonical(exp.resolved)
     urdf = resolved.get("robot", {}).get("urdf")
     if isinstance(urdf, str):

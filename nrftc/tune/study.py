@@ -27,7 +27,8 @@ from typing import Any
 
 from ..exceptions import ConfigError, NrftcError
 from ..sweep.spec import _suggest
-from ..sweep.worker import robot_cache
+from ..sweep.worker import process_models
+from ..urdf_loader import ModelCache
 from .objective import TheoryStart, param_overrides, theory_start
 from .spec import PER_AXIS_METRICS, TuneError, TuneSpec
 
@@ -83,6 +84,8 @@ class Setup:
         theory: the theory start (None if the tuned controller has no k1, k2).
         job: what every Dask task shares (see :func:`nrftc.sweep.worker.run_batch`).
         units: each of the tuned controller's params' declared unit ("" if dimensionless).
+        models: the robot models the client builds the trials from (each robot file parsed once;
+            default: this process's :func:`~nrftc.sweep.worker.process_models`).
     """
 
     spec: TuneSpec
@@ -96,6 +99,7 @@ class Setup:
     theory: TheoryStart | None
     job: dict[str, Any]
     units: dict[str, str] = field(default_factory=dict)
+    models: ModelCache = field(default_factory=process_models, repr=False, compare=False)
 
 
 def _variant(spec: TuneSpec, edits: Mapping[str, float], sets: list[str], folder: Path) -> list[str]:
@@ -126,19 +130,21 @@ def trial_config(setup: Setup, scenario: str | None, params: Mapping[str, Any]) 
     return cfg
 
 
-def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None) -> Setup:
+def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None, models: ModelCache | None = None) -> Setup:
     """Build the base experiment, check the controller and params, resolve the scenarios (URDF copies in ``folder``).
 
     ``theory``: the theory start already computed (default: computed here when k1/k2 are tuned or ``L`` is used).
+    ``models``: the robot models to build from (default: this process's, :func:`~nrftc.sweep.worker.process_models`).
 
     Raises:
         TuneError / ConfigError: an unknown controller or param (with the closest name), a bad scenario.
     """
     from ..config import apply_overrides, build_experiment
 
+    models = process_models() if models is None else models
     base_set = [*spec.set, *_variant(spec, spec.set_urdf, spec.set, folder)]
     try:
-        exp = build_experiment(apply_overrides(spec.base_config, base_set), spec.base_source, spec.base_dir)
+        exp = build_experiment(apply_overrides(spec.base_config, base_set), spec.base_source, spec.base_dir, models)
     except ConfigError as err:
         raise TuneError(f"set ({err.path})", err.value, err.expected, spec.source) from err
     names = [n for n, _ in exp.controller_specs]
@@ -189,15 +195,14 @@ def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None) -> 
     eff = [float(e) for e in exp.robot.effort_limit]
     units = exp.build_controllers()[index].law.param_units()
     setup = Setup(
-        spec, index, names, dict(resolved), tuple(exp.robot.task.axes), eff, base_set, scen, theory, job, units
+        spec, index, names, dict(resolved), tuple(exp.robot.task.axes), eff, base_set, scen, theory, job, units, models
     )
     base_vals = {p.name: _plain(resolved[p.name]) for p in spec.params}
-    with robot_cache():  # every scenario builds with the base gains: a bad scenario fails here, before any trial
-        for s in spec.scenarios:
-            try:
-                build_experiment(trial_config(setup, s.name, base_vals), spec.base_source, spec.base_dir)
-            except ConfigError as err:
-                raise TuneError(f"scenario {s.name!r}", err.value, str(err), spec.source) from err
+    for s in spec.scenarios:  # every scenario builds with the base gains: a bad scenario fails here, before any trial
+        try:
+            build_experiment(trial_config(setup, s.name, base_vals), spec.base_source, spec.base_dir, models)
+        except ConfigError as err:
+            raise TuneError(f"scenario {s.name!r}", err.value, str(err), spec.source) from err
     return setup
 
 
