@@ -13,8 +13,11 @@ import os
 import re
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 
 def _umask() -> int:
@@ -108,3 +111,26 @@ def md_code(text: object) -> str:
     fence = "`" * (max(runs, default=0) + 1)
     pad = " " if flat.startswith("`") or flat.endswith("`") or not flat else ""
     return f"{fence}{pad}{flat}{pad}{fence}"
+
+
+def to_builtin(obj: Any) -> Any:
+    """``obj`` in builtin JSON/YAML types, recursively: the one conversion every file writer and hash uses.
+
+    Mappings become dicts with string keys, lists and tuples lists, numpy arrays nested lists and numpy
+    scalars Python numbers or bools, paths strings, and an object with a ``to_dict()`` (a config section)
+    that dict; anything else is returned as is.
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): to_builtin(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_builtin(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    to_dict = getattr(obj, "to_dict", None)
+    if callable(to_dict) and not isinstance(obj, type):
+        return to_builtin(to_dict())
+    return obj

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -116,32 +117,6 @@ def paper_task_inertia() -> np.ndarray:
     J = np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
     Ji = np.linalg.inv(J)
     return np.diag(Ji.T @ D @ Ji)
-
-
-def travelling_gains(
-    robot: Robot,
-    q0: np.ndarray,
-    force_rate: float,
-    dist_amplitude: np.ndarray,
-    acc_bound: float,
-    force_axes: list[int] | None = None,
-) -> tuple[dict, dict, list[str]]:
-    """Gains for an arm other than the paper's: ``(nrftc_params, lsmc_params, notes)``.
-
-    The rule of :func:`nrftc.sizing.fair_gains`, evaluated at q0 alone.
-
-    Args:
-        robot: the arm (its task).
-        q0: the start configuration (nq,), or configurations along the path (k, nq).
-        force_rate: bound on |df/dt| of the human force [N/s].
-        dist_amplitude: joint disturbance amplitudes a (nv,) [N m] of ``a sin(qdot)``.
-        acc_bound: bound on the joint accelerations of the motion [rad/s^2].
-        force_axes: task axes the human force acts on (default: all).
-    """
-    qs = np.atleast_2d(q0)
-    axes = list(range(robot.task.m)) if force_axes is None else force_axes
-    g = fair_gains(robot, qs[0], qs, force_rate, np.asarray(dist_amplitude, float), acc_bound, axes)
-    return g.nrftc, g.lsmc, _gain_notes(robot, g)
 
 
 def _gain_notes(robot: Robot, g) -> list[str]:
@@ -267,6 +242,283 @@ def run_name(robot_name: str) -> str:
     return f"{stem}-default"
 
 
+@dataclass(frozen=True)
+class Request:
+    """What the user asked for (``nrftc run --urdf ARM`` and its options); None: the default choice."""
+
+    urdf: str
+    ee_frame: str | None = None
+    task: Any = None
+    locked_joints: list[str] | None = None
+    base: str | None = None
+    posture: str | dict[str, float] | None = None
+    srdf: str | None = None
+    inertia: str = "repair"
+    package_dirs: list[str] | None = None
+
+
+@dataclass(frozen=True)
+class Arm:
+    """The arm and its working point, chosen once: the chain, the task, the start, the plane and the loads.
+
+    Attributes:
+        loaded: the loaded model; robot: the arm on the chosen task; task: the task spec written to the config.
+        locks: the chain's locked joints; chain_notes: the chain and task choices, in user terms.
+        start: the chosen start (:func:`~nrftc.sizing.choose_start`); q0: its configuration (nq,) [rad or m].
+        centre: the end effector's start position (3,) [m]; plane: ``xy``, ``xz`` or ``yz``; u, w: its axes (3,).
+        f_axes: the task axes the human force acts on; famp: its amplitude [N].
+        amp_dist: the disturbance amplitudes a (nv,) [N m]; omega: the circle's rate [rad/s].
+    """
+
+    loaded: Any
+    robot: Robot
+    task: Any
+    locks: list[str]
+    chain_notes: list[str]
+    start: Any
+    q0: np.ndarray
+    centre: np.ndarray
+    plane: str
+    u: np.ndarray
+    w: np.ndarray
+    f_axes: list[int]
+    famp: float
+    amp_dist: list[float]
+    omega: float = math.pi
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Every choice of the default experiment: rendered once to the config (:func:`plan_config`) and once to
+    the notes (:func:`plan_notes`), so the two cannot disagree.
+
+    Attributes:
+        request: what the user asked for; arm: the arm and its working point.
+        radius: the circle's radius [m]; path: its check along the circle (:func:`~nrftc.sizing.check_circle`).
+        shrink: why larger radii were refused; gains: the fair gains of both controllers.
+        null_space: ``(kp [1/s^2], null-space acceleration [rad/s^2])`` of a redundant arm, else None.
+        warning: what the simulated-turn check could not fix, if anything.
+    """
+
+    request: Request
+    arm: Arm
+    radius: float
+    path: Any
+    shrink: tuple[str, ...]
+    gains: Any
+    null_space: tuple[float, float] | None = None
+    warning: str | None = None
+
+    @property
+    def amplitude(self) -> list[float]:
+        """The human force's amplitude per task axis (m,) [N]."""
+        return [self.arm.famp if i in self.arm.f_axes else 0.0 for i in range(self.arm.robot.task.m)]
+
+    @property
+    def f_bar(self) -> list[float]:
+        """NRFTC's force bound per task axis (m,) [N]: 1.02x the amplitude."""
+        return [round(1.02 * a, 4) for a in self.amplitude]
+
+
+def choose_arm(req: Request) -> Arm:
+    """Load the arm and choose its chain, task, start, plane, force and disturbance (see the module docstring).
+
+    Raises:
+        ValueError: a task without a translational axis; what :func:`~nrftc.urdf_loader.load_models` raises.
+    """
+    from .trajectories._common import plane_axes
+    from .urdf_loader import load_models
+
+    loaded = load_models(
+        req.urdf,
+        locked_joints=req.locked_joints,
+        package_dirs=req.package_dirs,
+        base=req.base,
+        tip=req.ee_frame,
+        posture=req.posture,
+        srdf=req.srdf,
+        inertia=req.inertia,
+    )
+    notes = chain_notes(loaded)
+    assert loaded.chain is not None
+    locks = [n for n in loaded.locked if n not in loaded.off_chain]
+    probe = Robot(loaded, loaded.chain.tip, ["x"])  # one load: the URDF's meshes are read once
+    ee_frame, task = probe.ee_frame, req.task
+    if task is None:
+        task = "position" if probe.nv >= 3 else _choose_task(probe)
+        notes.append(f"task: {task}")
+    robot = Robot(loaded, ee_frame, task)
+    lin = [a for a in robot.task.axes if not a.startswith("r")]
+    if not lin:
+        raise ValueError(f"the default experiment needs a task with a translational axis, got {list(robot.task.axes)}")
+    start = choose_start(robot)
+    q0 = start.q0
+    # the plane: the pair of translational axes (task axes first) with the best-conditioned Jacobian rows
+    J6 = robot.jacobian6(q0)
+    idx = {"x": 0, "y": 1, "z": 2}
+    cands = lin if len(lin) >= 2 else [lin[0]] + [a for a in "xyz" if a != lin[0]]
+    pairs = [tuple(sorted((a, b))) for i, a in enumerate(cands) for b in cands[i + 1 :] if a in lin or b in lin]
+    plane = max(pairs, key=lambda ab: sigma_min_of(J6[[idx[ab[0]], idx[ab[1]]]]))
+    plane_name = plane[0] + plane[1]
+    u, w = plane_axes(plane_name, None, "trajectory")
+    # sizes: the human force and the disturbance (the circle's torque check includes both)
+    M = pin.crba(robot.model, robot.model.createData(), q0)
+    eff = robot.effort_limit
+    amp_dist_arr = np.minimum(np.diag(M) * 1.0, np.where(np.isfinite(eff), 0.05 * eff, np.inf))
+    f_axes = [i for i, a in enumerate(robot.task.axes) if not a.startswith("r")][:2]
+    mass = sum(inert.mass for inert in robot.model.inertias[1:])  # the moving bodies (0: base and locked ones)
+    famp = float(f"{min(5.5, 0.1 * mass * 9.81, force_cap(robot, q0, f_axes)):.4g}")
+    centre = robot.placement(q0).translation
+    return Arm(
+        loaded, robot, task, locks, notes, start, q0, centre, plane_name, u, w, f_axes, famp,
+        [float(f"{d:.4g}") for d in amp_dist_arr],
+    )  # fmt: skip
+
+
+def plan_for(req: Request, arm: Arm, radius: float, path: Any, shrink: list[str]) -> Plan:
+    """The plan of a circle of ``radius`` [m] whose check is ``path``: its gains and null-space gain."""
+    robot = arm.robot
+    radius = float(f"{radius:.4g}")
+    gains = fair_gains(
+        robot,
+        arm.q0,
+        path.qs,
+        force_rate=arm.famp * 5.0,
+        dist_amplitude=np.array(arm.amp_dist),
+        acc_bound=arm.omega**2 * radius * 10,
+        force_axes=arm.f_axes,
+    )
+    null = null_space_kp(robot, arm.q0, np.array(arm.amp_dist)) if robot.is_redundant else None
+    return Plan(req, arm, radius, path, tuple(shrink), gains, null)
+
+
+def plan_notes(plan: Plan) -> list[str]:
+    """The plan's choices in user terms, one line each (what ``nrftc run --urdf`` prints)."""
+    arm, robot, radius, path = plan.arm, plan.arm.robot, plan.radius, plan.path
+    start, q0, famp, f_axes = arm.start, arm.q0, arm.famp, arm.f_axes
+    above = "above" if start.height >= 0 else "BELOW"
+    lines = [
+        *arm.chain_notes,
+        f"start: {describe_q(robot, q0)}",
+        f"start: end effector at {np.round(arm.centre, 3).tolist()} m, {abs(start.height):.3f} m {above} the "
+        f"base plane; sigma_min(J) = {start.sigma_min:.3g} (regularized below {robot.sigma_threshold:g}); "
+        "best-conditioned of 400 seeded samples"
+        + (f" (no sample met: {', '.join(start.relaxed)})" if start.relaxed else ""),
+        f"trajectory: circle of radius {radius:g} m at pi rad/s (2 s a turn) in the {arm.plane} plane, centred on "
+        f"the start; along it sigma_min(J) >= {path.sigma_min:.3g}, joint speeds <= "
+        f"{100 * path.velocity_ratio:.0f} % of the URDF limits (allowed {100 * VELOCITY_FRACTION:.0f} %), "
+        f"nominal torques <= {100 * path.effort_ratio:.0f} % of the effort limits (allowed "
+        f"{100 * EFFORT_FRACTION:.0f} %)" + (f"; {'; '.join(plan.shrink)}" if plan.shrink else ""),
+        f"human force: {famp:g} N sin(5 (t - {T_ON:g})) on {[robot.task.axes[i] for i in f_axes]} "
+        f"from t = {T_ON:g} s "
+        f"(min(5.5 N, 10 % of the arm's weight, 20 % of an effort limit "
+        f"as joint torque); smooth onset); f_bar = {[plan.f_bar[i] for i in f_axes]} N",
+        f"disturbance: a_i sin(qdot_i) with a = {arm.amp_dist} N m (1 rad/s^2 x D_ii(q0), at most 5 % of the "
+        "effort limit)",
+        f"controllers: NRFTC vs LSMC (eq. 32); {T_DEFAULT:g} s, RK4 1 ms, control 1 kHz",
+        *_gain_notes(robot, plan.gains),
+    ]
+    if path.problem:
+        lines.append(f"warning: even the radius {radius:g} m circle is a stretch: {path.problem}")
+    if plan.null_space is not None:
+        kp, a_null = plan.null_space
+        lines.append(
+            f"null space: posture PD (kp {kp:g} /s^2, inertia-weighted, critically damped) toward q0 for the "
+            f"redundant arm: the disturbance's null-space acceleration (up to {a_null:.3g} rad/s^2) moves the "
+            f"posture by about {NULL_SPACE_DRIFT:g} rad at most (kp = {1 / NULL_SPACE_DRIFT:g} x that / 2, "
+            f"within [{NULL_SPACE_KP:g}, {NULL_SPACE_KP_MAX:g}])"
+        )
+    if plan.warning:
+        lines.append(plan.warning)
+    return lines
+
+
+def plan_config(plan: Plan) -> dict[str, Any]:
+    """The plan as a config dict for :func:`~nrftc.config.build_experiment`."""
+    req, arm, robot = plan.request, plan.arm, plan.arm.robot
+    m, f_axes = robot.task.m, arm.f_axes
+    config: dict[str, Any] = {
+        "name": run_name(robot.name),
+        "robot": {"urdf": str(req.urdf), "ee_frame": robot.ee_frame, "task": arm.task, "inertia": req.inertia},
+        "trajectory": {
+            "type": "circle",
+            "centre": arm.centre.tolist(),
+            "radius": plan.radius,
+            "omega": arm.omega,
+            "phase": 0.0,
+            "plane": arm.plane,
+        },
+        "start": {"q0": arm.q0.tolist()},
+        "human_force": {
+            "type": "sinusoid",
+            "amplitude": plan.amplitude,
+            "omega": 5.0,
+            "phase": [-5.0 * T_ON if i in f_axes else 0.0 for i in range(m)],
+            "t_on": T_ON,
+            "Kf": 1.0,
+        },
+        "disturbance": {"type": "paper", "amplitudes": arm.amp_dist},
+        "sim": {"T": T_DEFAULT, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"},
+        "controllers": [
+            {
+                "name": "NRFTC",
+                "law": "nrftc",
+                "surface": "nfts",
+                "robust": "super_twisting",
+                "force_compensation": "bound",
+                "params": {"f_bar": plan.f_bar, **plan.gains.nrftc},
+            },
+            {"name": "LSMC", "law": "lsmc", "force_compensation": "none", "params": plan.gains.lsmc},
+        ],
+    }
+    if arm.loaded.shipped is None or req.locked_joints is not None:
+        config["robot"]["locked_joints"] = arm.locks
+    if req.base is not None:
+        config["robot"]["chain"] = {"base": req.base}
+    if req.posture is not None:
+        config["robot"]["posture"] = req.posture
+    if req.srdf is not None:
+        config["robot"]["srdf"] = str(req.srdf)
+    if req.package_dirs:
+        config["robot"]["package_dirs"] = [str(d) for d in req.package_dirs]
+    if robot.task.rotational:
+        config["trajectory"]["orientation"] = {"type": "constant"}
+    if plan.null_space is not None:
+        config["controllers"][0]["null_space"] = {"kp": plan.null_space[0]}
+        config["controllers"][1]["null_space"] = {"kp": plan.null_space[0]}
+    return config
+
+
+def make_plan(req: Request) -> Plan:
+    """Choose everything: the arm, then the largest circle that passes the checks (a redundant arm's also in a
+    simulated turn, :func:`simulated_limit_margin`, halving the radius up to :data:`VERIFY_TRIES` times)."""
+    arm = choose_arm(req)
+    radius = min(0.05, 0.1 * (float(np.linalg.norm(arm.centre)) or 0.5))
+    args = (arm.robot, arm.q0, arm.u, arm.w)
+    radius, path, shrink = size_circle(
+        *args, radius, arm.omega, arm.famp, np.array(arm.amp_dist), force_axes=arm.f_axes
+    )
+    plan = plan_for(req, arm, radius, path, shrink)
+    for attempt in range(VERIFY_TRIES + 1 if arm.robot.is_redundant else 0):
+        worst = simulated_limit_margin(plan_config(plan))
+        if worst is None or worst[0] >= LIMIT_MARGIN:
+            break
+        if attempt == VERIFY_TRIES:
+            warning = (
+                f"warning: in a simulated turn joint {worst[1]} still comes within {100 * max(worst[0], 0):.1f} % "
+                "of its range of a limit; pick another start (start.q0) or a smaller trajectory"
+            )
+            return replace(plan, warning=warning)
+        shrink.append(
+            f"radius {radius:.3g} m refused: in a simulated turn joint {worst[1]} comes within "
+            f"{100 * max(worst[0], 0):.1f} % of its range of a limit (the redundant arm's self-motion)"
+        )
+        radius *= 0.5
+        path = check_circle(*args, radius, arm.omega, arm.famp, np.array(arm.amp_dist), force_axes=arm.f_axes)
+        plan = plan_for(req, arm, radius, path, shrink)
+    return plan
+
+
 def default_config(
     urdf: str,
     ee_frame: str | None = None,
@@ -294,174 +546,8 @@ def default_config(
 
     Returns:
         ``(config, notes)``: a config dict for :func:`~nrftc.config.build_experiment` and the choices in
-        user terms.
+        user terms (one :class:`Plan`, :func:`make_plan`, rendered twice).
     """
-    from .urdf_loader import load_models
-
-    notes: list[str] = []
-    loaded = load_models(
-        urdf,
-        locked_joints=locked_joints,
-        package_dirs=package_dirs,
-        base=base,
-        tip=ee_frame,
-        posture=posture,
-        srdf=srdf,
-        inertia=inertia,
-    )
-    notes += chain_notes(loaded)
-    assert loaded.chain is not None
-    ee_frame = loaded.chain.tip
-    locks = [n for n in loaded.locked if n not in loaded.off_chain]
-    probe = Robot(loaded, ee_frame, ["x"])  # one load: the URDF's meshes are read once
-    ee_frame = probe.ee_frame
-    if task is None:
-        task = "position" if probe.nv >= 3 else _choose_task(probe)
-        notes.append(f"task: {task}")
-    robot = Robot(loaded, ee_frame, task)
-    lin = [a for a in robot.task.axes if not a.startswith("r")]
-    if not lin:
-        raise ValueError(f"the default experiment needs a task with a translational axis, got {list(robot.task.axes)}")
-    start = choose_start(robot)
-    q0 = start.q0
-    p0 = robot.placement(q0)
-    # the plane: the pair of translational axes (task axes first) with the best-conditioned Jacobian rows
-    J6 = robot.jacobian6(q0)
-    idx = {"x": 0, "y": 1, "z": 2}
-    cands = lin if len(lin) >= 2 else [lin[0]] + [a for a in "xyz" if a != lin[0]]
-    pairs = [tuple(sorted((a, b))) for i, a in enumerate(cands) for b in cands[i + 1 :] if a in lin or b in lin]
-    plane = max(pairs, key=lambda ab: sigma_min_of(J6[[idx[ab[0]], idx[ab[1]]]]))
-    plane_name = plane[0] + plane[1]
-    from .trajectories._common import plane_axes
-
-    u, w = plane_axes(plane_name, None, "trajectory")
-    # sizes: the human force, the disturbance, then the circle (its torque check includes both)
-    data = robot.model.createData()
-    M = pin.crba(robot.model, data, q0)
-    eff = robot.effort_limit
-    amp_dist_arr = np.minimum(np.diag(M) * 1.0, np.where(np.isfinite(eff), 0.05 * eff, np.inf))
-    amp_dist = [float(f"{d:.4g}") for d in amp_dist_arr]
-    m = robot.task.m
-    lin_idx = [i for i, a in enumerate(robot.task.axes) if not a.startswith("r")]
-    f_axes = lin_idx[:2]
-    mass = sum(inert.mass for inert in robot.model.inertias[1:])  # the moving bodies (0: base and locked ones)
-    famp = float(f"{min(5.5, 0.1 * mass * 9.81, force_cap(robot, q0, f_axes)):.4g}")
-    reach = float(np.linalg.norm(p0.translation)) or 0.5
-    radius0 = min(0.05, 0.1 * reach)
-    omega = math.pi
-    radius, path, shrink = size_circle(robot, q0, u, w, radius0, omega, famp, np.array(amp_dist), force_axes=f_axes)
-
-    def assemble(radius: float, path, shrink: list[str]) -> tuple[dict[str, Any], list[str]]:
-        """The config and its notes for a circle of ``radius`` [m] whose check is ``path``."""
-        radius = float(f"{radius:.4g}")
-        amplitude = [famp if i in f_axes else 0.0 for i in range(m)]
-        f_bar = [round(1.02 * a, 4) for a in amplitude]
-        gains = fair_gains(
-            robot,
-            q0,
-            path.qs,
-            force_rate=famp * 5.0,
-            dist_amplitude=np.array(amp_dist),
-            acc_bound=omega**2 * radius * 10,
-            force_axes=f_axes,
-        )
-        above = "above" if start.height >= 0 else "BELOW"
-        tail = [
-            f"start: {describe_q(robot, q0)}",
-            f"start: end effector at {np.round(p0.translation, 3).tolist()} m, {abs(start.height):.3f} m {above} the "
-            f"base plane; sigma_min(J) = {start.sigma_min:.3g} (regularized below {robot.sigma_threshold:g}); "
-            "best-conditioned of 400 seeded samples"
-            + (f" (no sample met: {', '.join(start.relaxed)})" if start.relaxed else ""),
-            f"trajectory: circle of radius {radius:g} m at pi rad/s (2 s a turn) in the {plane_name} plane, centred on "
-            f"the start; along it sigma_min(J) >= {path.sigma_min:.3g}, joint speeds <= "
-            f"{100 * path.velocity_ratio:.0f} % of the URDF limits (allowed {100 * VELOCITY_FRACTION:.0f} %), "
-            f"nominal torques <= {100 * path.effort_ratio:.0f} % of the effort limits (allowed "
-            f"{100 * EFFORT_FRACTION:.0f} %)" + (f"; {'; '.join(shrink)}" if shrink else ""),
-            f"human force: {famp:g} N sin(5 (t - {T_ON:g})) on {[robot.task.axes[i] for i in f_axes]} "
-            f"from t = {T_ON:g} s "
-            f"(min(5.5 N, 10 % of the arm's weight, 20 % of an effort limit "
-            f"as joint torque); smooth onset); f_bar = {[f_bar[i] for i in f_axes]} N",
-            f"disturbance: a_i sin(qdot_i) with a = {amp_dist} N m (1 rad/s^2 x D_ii(q0), at most 5 % of the "
-            "effort limit)",
-            f"controllers: NRFTC vs LSMC (eq. 32); {T_DEFAULT:g} s, RK4 1 ms, control 1 kHz",
-            *_gain_notes(robot, gains),
-        ]
-        if path.problem:
-            tail.append(f"warning: even the radius {radius:g} m circle is a stretch: {path.problem}")
-        config: dict[str, Any] = {
-            "name": run_name(robot.name),
-            "robot": {"urdf": str(urdf), "ee_frame": ee_frame, "task": task, "inertia": inertia},
-            "trajectory": {
-                "type": "circle",
-                "centre": p0.translation.tolist(),
-                "radius": radius,
-                "omega": omega,
-                "phase": 0.0,
-                "plane": plane_name,
-            },
-            "start": {"q0": q0.tolist()},
-            "human_force": {
-                "type": "sinusoid",
-                "amplitude": amplitude,
-                "omega": 5.0,
-                "phase": [-5.0 * T_ON if i in f_axes else 0.0 for i in range(m)],
-                "t_on": T_ON,
-                "Kf": 1.0,
-            },
-            "disturbance": {"type": "paper", "amplitudes": amp_dist},
-            "sim": {"T": T_DEFAULT, "dt": 1e-3, "control_dt": 1e-3, "integrator": "rk4"},
-            "controllers": [
-                {
-                    "name": "NRFTC",
-                    "law": "nrftc",
-                    "surface": "nfts",
-                    "robust": "super_twisting",
-                    "force_compensation": "bound",
-                    "params": {"f_bar": f_bar, **gains.nrftc},
-                },
-                {"name": "LSMC", "law": "lsmc", "force_compensation": "none", "params": gains.lsmc},
-            ],
-        }
-        if loaded.shipped is None or locked_joints is not None:
-            config["robot"]["locked_joints"] = locks
-        if base is not None:
-            config["robot"]["chain"] = {"base": base}
-        if posture is not None:
-            config["robot"]["posture"] = posture
-        if srdf is not None:
-            config["robot"]["srdf"] = str(srdf)
-        if package_dirs:
-            config["robot"]["package_dirs"] = [str(d) for d in package_dirs]
-        if robot.task.rotational:
-            config["trajectory"]["orientation"] = {"type": "constant"}
-        if robot.is_redundant:
-            kp, a_null = null_space_kp(robot, q0, np.array(amp_dist))
-            config["controllers"][0]["null_space"] = {"kp": kp}
-            config["controllers"][1]["null_space"] = {"kp": kp}
-            tail.append(
-                f"null space: posture PD (kp {kp:g} /s^2, inertia-weighted, critically damped) toward q0 for the "
-                f"redundant arm: the disturbance's null-space acceleration (up to {a_null:.3g} rad/s^2) moves the "
-                f"posture by about {NULL_SPACE_DRIFT:g} rad at most (kp = {1 / NULL_SPACE_DRIFT:g} x that / 2, "
-                f"within [{NULL_SPACE_KP:g}, {NULL_SPACE_KP_MAX:g}])"
-            )
-        return config, tail
-
-    config, tail = assemble(radius, path, shrink)
-    for attempt in range(VERIFY_TRIES + 1 if robot.is_redundant else 0):
-        worst = simulated_limit_margin(config)
-        if worst is None or worst[0] >= LIMIT_MARGIN:
-            break
-        if attempt == VERIFY_TRIES:
-            tail.append(
-                f"warning: in a simulated turn joint {worst[1]} still comes within {100 * max(worst[0], 0):.1f} % "
-                "of its range of a limit; pick another start (start.q0) or a smaller trajectory"
-            )
-            break
-        shrink.append(
-            f"radius {radius:.3g} m refused: in a simulated turn joint {worst[1]} comes within "
-            f"{100 * max(worst[0], 0):.1f} % of its range of a limit (the redundant arm's self-motion)"
-        )
-        radius *= 0.5
-        path = check_circle(robot, q0, u, w, radius, omega, famp, np.array(amp_dist), force_axes=f_axes)
-        config, tail = assemble(radius, path, shrink)
-    return config, notes + tail
+    req = Request(urdf, ee_frame, task, locked_joints, base, posture, srdf, inertia, package_dirs)
+    plan = make_plan(req)
+    return plan_config(plan), plan_notes(plan)

@@ -93,9 +93,23 @@ def closest(name: str, candidates: Iterable[str], n: int = 1) -> list[str]:
     return [c for _, _, c in scored[:n]]
 
 
-def _suggest(name: str, candidates: Sequence[str]) -> str:
+def suggestion(name: str, candidates: Sequence[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``candidates`` to ``name`` (:func:`closest`), or ``""``.
+
+    The one wording of a typo hint: every error that names an unknown key, name or column appends it.
+    """
     best = closest(name, candidates)
     return f" (did you mean {best[0]!r}?)" if best else ""
+
+
+def key_path(path: str, key: object) -> str:
+    """The key path of ``key`` inside ``path``: ``sim`` + ``T`` -> ``sim.T``, ``controllers`` + 0 -> ``controllers[0]``.
+
+    An int key is an index (``[i]``, at the top level too); any other key is written as text.
+    """
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else str(key)
 
 
 class URDFError(NrftcError, ValueError):
@@ -119,7 +133,7 @@ class RobotNotFound(NrftcError, FileNotFoundError):
         self.name = str(name)
         self.known = list(known)
         super().__init__(
-            f"{self.name}: no such file and not a shipped robot{_suggest(self.name, self.known)}; "
+            f"{self.name}: no such file and not a shipped robot{suggestion(self.name, self.known)}; "
             f"shipped robots: {', '.join(self.known)}"
         )
 
@@ -139,7 +153,7 @@ class FrameNotFound(NrftcError, KeyError):
         self.what = what
         where = f"{source}: " if source else ""
         self.message = (
-            f"{where}unknown {what} {self.name!r}{_suggest(self.name, self.frames)}; frames: {', '.join(self.frames)}"
+            f"{where}unknown {what} {self.name!r}{suggestion(self.name, self.frames)}; frames: {', '.join(self.frames)}"
         )
         super().__init__(self.message)
 
@@ -155,7 +169,7 @@ class JointNotFound(NrftcError, KeyError):
         self.joints = list(joints)
         where = f"{source}: " if source else ""
         self.message = (
-            f"{where}unknown joint {self.name!r}{_suggest(self.name, self.joints)}; joints: {', '.join(self.joints)}"
+            f"{where}unknown joint {self.name!r}{suggestion(self.name, self.joints)}; joints: {', '.join(self.joints)}"
         )
         super().__init__(self.message)
 
@@ -222,7 +236,7 @@ class UnknownName(ConfigError, KeyError):
         super().__init__(
             path,
             value,
-            f"unknown {kind}{_suggest(str(value), self.known)}; known: {', '.join(self.known)}",
+            f"unknown {kind}{suggestion(str(value), self.known)}; known: {', '.join(self.known)}",
             source,
         )
 
@@ -374,15 +388,15 @@ def check_keys(mapping: Any, allowed: Iterable[str], path: str, required: Iterab
         raise ConfigError(path or "<top>", mapping, "expected a mapping of key: value")
     for key in mapping:
         if key not in allowed:
-            sub = f"{path}.{key}" if path else str(key)
+            sub = key_path(path, str(key))
             raise ConfigError(
                 sub,
                 mapping[key],
-                f"unknown key{_suggest(str(key), allowed)}; valid keys: {', '.join(allowed)}",
+                f"unknown key{suggestion(str(key), allowed)}; valid keys: {', '.join(allowed)}",
             )
     for key in required:
         if key not in mapping:
-            sub = f"{path}.{key}" if path else str(key)
+            sub = key_path(path, str(key))
             raise ConfigError(sub, None, "required key is missing")
     return mapping
 

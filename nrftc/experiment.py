@@ -34,9 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ._io import atomic_write_text, free_disk_bytes, os_cause
+from ._io import atomic_write_text, free_disk_bytes, os_cause, to_builtin
 from .checks import configured_events
 from .config import apply_overrides, build_experiment, load_experiment
 from .exceptions import NrftcError, OutputError, PlaybackError, RemedyError, Terminated
@@ -98,22 +96,6 @@ def _replay_logs(logs: dict[str, Any]) -> dict[str, Any]:
         else:
             out[name] = log
     return out
-
-
-def _to_builtin(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _to_builtin(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_to_builtin(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating,)):
-        return float(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    return obj
 
 
 def make_run_dir(name: str, out_dir: str | os.PathLike | None, base: str, force: bool) -> Path:
@@ -303,7 +285,7 @@ def run_experiment(
     want_html = bool(html if html is not None else exp.output["html"])
     import yaml
 
-    cfg_text = yaml.safe_dump(_to_builtin(exp.resolved), sort_keys=False)
+    cfg_text = yaml.safe_dump(to_builtin(exp.resolved), sort_keys=False)
     # before any simulation: the folder, its free space and a first write (the manifest) -> exit 2 on failure
     existed = out_dir is not None and _exists(Path(out_dir))
     run_dir = make_run_dir(exp.name, out_dir, exp.output["dir"], force)
@@ -404,7 +386,7 @@ def _run(
         files.append(hp)
     mpath = run_dir / "metrics.json"  # last but the manifest: a run with metrics.json wrote everything else
     with _writing(mpath, manifest):
-        atomic_write_text(mpath, json.dumps(_to_builtin(metrics), indent=2) + "\n")
+        atomic_write_text(mpath, json.dumps(to_builtin(metrics), indent=2) + "\n")
     files.append(mpath)
     return ExperimentResult(run_dir=run_dir, metrics=metrics, logs=logs, failures=failures, experiment=exp, files=files)
 

@@ -40,6 +40,27 @@ def _limit(x: float) -> float | None:
     return float(x) if math.isfinite(x) and abs(x) < 1e10 else None
 
 
+def _joints(full: pin.Model) -> list[dict[str, Any]]:
+    """Every joint of ``full``: name, type, parent, position limits [rad or m], effort and velocity limits."""
+    joints = []
+    for j in range(1, full.njoints):
+        jm = full.joints[j]
+        one = jm.nq == 1 or (jm.nq == 2 and jm.nv == 1)
+        idx = jm.idx_q
+        joints.append(
+            {
+                "name": full.names[j],
+                "type": joint_type(jm),
+                "parent": full.names[full.parents[j]],
+                "lower": _limit(full.lowerPositionLimit[idx]) if jm.nq == 1 else None,
+                "upper": _limit(full.upperPositionLimit[idx]) if jm.nq == 1 else None,
+                "effort": _limit(full.effortLimit[jm.idx_v]) if one else None,
+                "velocity": _limit(full.velocityLimit[jm.idx_v]) if one else None,
+            }
+        )
+    return joints
+
+
 def inspect_robot(
     urdf: str,
     *,
@@ -84,22 +105,7 @@ def inspect_robot(
         full, links_ = read_tree(urdf, package_dirs)
         masses = {n: i.mass for n, i in links_.items()}
     assert full is not None
-    joints = []
-    for j in range(1, full.njoints):
-        jm = full.joints[j]
-        one = jm.nq == 1 or (jm.nq == 2 and jm.nv == 1)
-        idx = jm.idx_q
-        joints.append(
-            {
-                "name": full.names[j],
-                "type": joint_type(jm),
-                "parent": full.names[full.parents[j]],
-                "lower": _limit(full.lowerPositionLimit[idx]) if jm.nq == 1 else None,
-                "upper": _limit(full.upperPositionLimit[idx]) if jm.nq == 1 else None,
-                "effort": _limit(full.effortLimit[jm.idx_v]) if one else None,
-                "velocity": _limit(full.velocityLimit[jm.idx_v]) if one else None,
-            }
-        )
+    joints = _joints(full)
     links = [
         {
             "name": f.name,

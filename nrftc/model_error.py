@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ConfigError, _suggest
+from .exceptions import ConfigError, suggestion
 from .robot import Robot, frame_id
 
 
@@ -52,7 +52,7 @@ def apply_model_error(
                 raise ConfigError(
                     f"{path}.mass_scale.{link}",
                     s,
-                    f"not a link of the model{_suggest(str(link), names)}; links: {', '.join(names)}",
+                    f"not a link of the model{suggestion(str(link), names)}; links: {', '.join(names)}",
                 )
         own = robot.link_inertias()
         for link, s in scale.items():

@@ -22,7 +22,10 @@ figure says what it shows instead. Only the figures a config names in ``output.p
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -173,6 +176,176 @@ def path_planes(p: np.ndarray) -> list[tuple[int, int]]:
     return [tuple(sorted((order[0], order[1]))), tuple(sorted((order[0], order[2])))]  # type: ignore[list-item]
 
 
+@dataclass(frozen=True)
+class _Runs:
+    """What every figure of :func:`write_figures` draws from: the logs and the windows of the case."""
+
+    plt: Any
+    logs: dict
+    axes: tuple[str, ...]
+    names: list[str]
+    transient: float
+    t_force_on: float | None
+    paper_figures: Any
+    t_last: float
+
+    @property
+    def first(self) -> Any:
+        return self.logs[self.names[0]]
+
+    @property
+    def m(self) -> int:
+        return len(self.axes)
+
+    def paper(self, n: int) -> str:
+        return _paper(n, self.paper_figures)
+
+
+def _per_axis(r: _Runs, title: str, series, kind: str, desired=None, prefix: str = "") -> Any:
+    """One panel per task axis: ``series(log)`` (T, m) of every run over time, ``desired`` dashed on top."""
+    fig, ax = r.plt.subplots(r.m, 1, figsize=(8, 2.4 * r.m + 0.6), sharex=True, squeeze=False)
+    for i, a in enumerate(r.axes):
+        axi = ax[i, 0]
+        traces = [series(r.logs[name])[:, i] for name in r.names]
+        for k, (name, z) in enumerate(zip(r.names, _zorders(traces))):
+            lg = r.logs[name]
+            axi.plot(lg.t, traces[k], label=name, zorder=z, **_style(k))
+            _mark_stop(axi, lg, k, name, label=i == 0)
+        if desired is not None:  # on top: the reference stays visible under close tracking
+            axi.plot(r.first.t, desired(r.first)[:, i], "k--", lw=1.0, label="desired", zorder=5)
+        axi.set_ylabel(f"{prefix}{a} [{_unit(a, kind)}]")
+        axi.grid(alpha=0.3)
+    ax[-1, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    _legend(fig, ax)
+    return fig
+
+
+def _fig2_position(r: _Runs) -> Any:
+    """Fig. 2: task position against the desired one [m or rad]."""
+    return _per_axis(r, "Task position tracking" + r.paper(2), lambda lg: lg.x, "pos", desired=lambda lg: lg.xd)
+
+
+def _fig3_velocity(r: _Runs) -> Any:
+    """Fig. 3: task velocity against the desired one [m/s or rad/s]."""
+    title = "Task velocity tracking" + r.paper(3)
+    return _per_axis(r, title, lambda lg: lg.edot + lg.xd_dot, "vel", desired=lambda lg: lg.xd_dot)
+
+
+def _fig4_errors(r: _Runs) -> Any:
+    """Fig. 4: errors, full run and (when the run reaches it) after the transient [m or rad]."""
+    m, axes, names, logs, transient = r.m, r.axes, r.names, r.logs, r.transient
+    has_after = any(np.count_nonzero(lg.t >= transient) >= 2 for lg in logs.values())
+    cols = 2 if has_after else 1
+    fig, ax = r.plt.subplots(m, cols, figsize=(11 if has_after else 8, 2.4 * m + 0.6), squeeze=False)
+    for i, a in enumerate(axes):
+        for k, name in enumerate(names):
+            lg = logs[name]
+            ax[i, 0].plot(lg.t, lg.e[:, i], label=name, **_style(k))
+            _mark_stop(ax[i, 0], lg, k, name, label=i == 0)
+            if has_after:
+                sel = lg.t >= transient
+                ax[i, 1].plot(lg.t[sel], lg.e[sel, i], label=name, **_style(k))
+                _mark_stop(ax[i, 1], lg, k, name, t_window=(transient, r.t_last))
+        for j in range(cols):
+            ax[i, j].set_ylabel(f"e_{a} [{_unit(a, 'pos')}]")
+            ax[i, j].grid(alpha=0.3)
+    if has_after:
+        ax[0, 0].set_title("whole run")
+        ax[0, 1].set_title(f"after t = {transient:g} s")
+    else:
+        ax[0, 0].set_title(f"whole run (it ends at t = {r.t_last:.3g} s, before the {transient:g} s transient)")
+    for j in range(cols):
+        ax[-1, j].set_xlabel("t [s]")
+    fig.suptitle("Tracking errors" + r.paper(4))
+    _legend(fig, ax)
+    return fig
+
+
+def _fig5_control(r: _Runs) -> Any:
+    """Fig. 5: the task-space control input Fx [N or N m]."""
+    return _per_axis(r, "Task-space control input Fx" + r.paper(5), lambda lg: lg.Fx, "force", prefix="Fx_")
+
+
+def _fig6_path(r: _Runs) -> Any:
+    """Fig. 6: the path in its own plane (two projections for a 3-D path), on the world axes it spans [m]."""
+    first = r.first
+    panels = path_planes(first.p_des)
+    fig, axs = r.plt.subplots(1, len(panels), figsize=(6 * len(panels), 6), squeeze=False)
+    world = "xyz"
+    for ax, (i, j) in zip(axs[0], panels):
+        for k, name in enumerate(r.names):
+            lg = r.logs[name]
+            ax.plot(lg.p_ee[:, i], lg.p_ee[:, j], label=name, **_style(k))
+            if _stopped(lg):
+                ax.plot(lg.p_ee[-1, i], lg.p_ee[-1, j], "x", color=f"C{k}", ms=9, mew=2, label=f"{name} stopped here")
+        # the desired path on top, thin and dashed: visible even where the actual paths lie on it
+        ax.plot(first.p_des[:, i], first.p_des[:, j], color="k", ls=(0, (4, 3)), lw=1.1, label="desired", zorder=5)
+        ax.set_xlabel(f"world {world[i]} [m]")
+        ax.set_ylabel(f"world {world[j]} [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best", framealpha=0.8)
+    plane = " and ".join(world[i] + world[j] for i, j in panels)
+    kind = "plane" if len(panels) == 1 else "projections"
+    fig.suptitle(f"End-effector path, world {plane} {kind}" + r.paper(6))
+    fig.tight_layout()
+    return fig
+
+
+def _fig7_errors_log(r: _Runs) -> Any:
+    """Fig. 7: |e| on a log scale [m or rad]."""
+    fig, ax = r.plt.subplots(r.m, 1, figsize=(8, 2.4 * r.m + 0.6), sharex=True, squeeze=False)
+    for i, a in enumerate(r.axes):
+        for k, name in enumerate(r.names):
+            lg = r.logs[name]
+            ax[i, 0].semilogy(lg.t, np.maximum(np.abs(lg.e[:, i]), 1e-12), label=name, **_style(k))
+            _mark_stop(ax[i, 0], lg, k, name, label=i == 0)
+        ax[i, 0].set_ylabel(f"|e_{a}| [{_unit(a, 'pos')}]")
+        ax[i, 0].grid(alpha=0.3, which="both")
+    ax[-1, 0].set_xlabel("t [s]")
+    fig.suptitle("Tracking errors, log scale" + r.paper(7))
+    _legend(fig, ax)
+    return fig
+
+
+def _fig8_control_zoom(r: _Runs) -> Any:
+    """Fig. 8: Fx zoomed after the force starts (or the window the run has) [N or N m]."""
+    logs, names = r.logs, r.names
+    t0, t1, window = _zoom_window(r.t_last, r.t_force_on, r.transient)
+    fig, ax = r.plt.subplots(r.m, 1, figsize=(8, 2.4 * r.m + 0.6), sharex=True, squeeze=False)
+    for i, a in enumerate(r.axes):
+        sels = [(logs[name].t >= t0) & (logs[name].t <= t1) for name in names]
+        zs = _zorders([logs[name].Fx[sel, i] for name, sel in zip(names, sels)])
+        for k, name in enumerate(names):
+            lg = logs[name]
+            ax[i, 0].plot(lg.t[sels[k]], lg.Fx[sels[k], i], label=name, zorder=zs[k], **_style(k))
+            _mark_stop(ax[i, 0], lg, k, name, t_window=(t0, t1), label=i == 0)
+        ax[i, 0].set_ylabel(f"Fx_{a} [{_unit(a, 'force')}]")
+        ax[i, 0].grid(alpha=0.3)
+    ax[-1, 0].set_xlabel("t [s]")
+    stopped = [f"{n} (t = {float(logs[n].t[-1]):.3g} s)" for n in names if _stopped(logs[n]) and logs[n].t[-1] < t0]
+    fig.suptitle(
+        f"Control inputs, {window}"
+        + (r.paper(8) or " (chattering)")
+        + (f"\nstopped before the window: {', '.join(stopped)}" if stopped else "")
+    )
+    _legend(fig, ax)
+    return fig
+
+
+#: the figures of a run, in the order they are written: file name -> the function drawing it
+FIGURES: tuple[tuple[str, Callable[[_Runs], Any]], ...] = (
+    ("fig2_position.png", _fig2_position),
+    ("fig3_velocity.png", _fig3_velocity),
+    ("fig4_errors.png", _fig4_errors),
+    ("fig5_control.png", _fig5_control),
+    ("fig6_path.png", _fig6_path),
+    ("fig7_errors_log.png", _fig7_errors_log),
+    ("fig8_control_zoom.png", _fig8_control_zoom),
+)
+
+
 def write_figures(
     logs: dict,
     axes: tuple[str, ...],
@@ -182,7 +355,7 @@ def write_figures(
     t_force_on: float | None = None,
     paper_figures=None,
 ) -> list[Path]:
-    """Write the figures for the runs in ``logs`` (name -> SimulationLog) into ``out_dir``.
+    """Write the figures for the runs in ``logs`` (name -> SimulationLog) into ``out_dir`` (:data:`FIGURES`).
 
     Args:
         logs: controller name -> log (logs of failed runs are drawn up to where they stopped).
@@ -198,151 +371,13 @@ def write_figures(
     """
     plt = _plt()
     out_dir.mkdir(parents=True, exist_ok=True)
+    t_last = max(float(lg.t[-1]) for lg in logs.values())
+    runs = _Runs(plt, logs, tuple(axes), list(logs), transient, t_force_on, paper_figures, t_last)
     written: list[Path] = []
-    m = len(axes)
-    names = list(logs)
-    first = logs[names[0]]
-
-    def per_axis(fname: str, title: str, series, kind: str, desired=None, prefix: str = ""):
-        fig, ax = plt.subplots(m, 1, figsize=(8, 2.4 * m + 0.6), sharex=True, squeeze=False)
-        for i, a in enumerate(axes):
-            axi = ax[i, 0]
-            traces = [series(logs[name])[:, i] for name in names]
-            for k, (name, z) in enumerate(zip(names, _zorders(traces))):
-                lg = logs[name]
-                axi.plot(lg.t, traces[k], label=name, zorder=z, **_style(k))
-                _mark_stop(axi, lg, k, name, label=i == 0)
-            if desired is not None:  # on top: the reference stays visible under close tracking
-                axi.plot(first.t, desired(first)[:, i], "k--", lw=1.0, label="desired", zorder=5)
-            axi.set_ylabel(f"{prefix}{a} [{_unit(a, kind)}]")
-            axi.grid(alpha=0.3)
-        ax[-1, 0].set_xlabel("t [s]")
-        fig.suptitle(title)
-        _legend(fig, ax)
+    for fname, draw in FIGURES:
+        fig = draw(runs)
         p = out_dir / fname
         _save(fig, p)
         plt.close(fig)
         written.append(p)
-
-    per_axis(
-        "fig2_position.png",
-        "Task position tracking" + _paper(2, paper_figures),
-        lambda lg: lg.x,
-        "pos",
-        desired=lambda lg: lg.xd,
-    )
-    per_axis(
-        "fig3_velocity.png",
-        "Task velocity tracking" + _paper(3, paper_figures),
-        lambda lg: lg.edot + lg.xd_dot,
-        "vel",
-        desired=lambda lg: lg.xd_dot,
-    )
-
-    # Fig. 4: errors, full run and (when the run reaches it) after the transient
-    t_last = max(float(lg.t[-1]) for lg in logs.values())
-    has_after = any(np.count_nonzero(lg.t >= transient) >= 2 for lg in logs.values())
-    cols = 2 if has_after else 1
-    fig, ax = plt.subplots(m, cols, figsize=(11 if has_after else 8, 2.4 * m + 0.6), squeeze=False)
-    for i, a in enumerate(axes):
-        for k, name in enumerate(names):
-            lg = logs[name]
-            ax[i, 0].plot(lg.t, lg.e[:, i], label=name, **_style(k))
-            _mark_stop(ax[i, 0], lg, k, name, label=i == 0)
-            if has_after:
-                sel = lg.t >= transient
-                ax[i, 1].plot(lg.t[sel], lg.e[sel, i], label=name, **_style(k))
-                _mark_stop(ax[i, 1], lg, k, name, t_window=(transient, t_last))
-        for j in range(cols):
-            ax[i, j].set_ylabel(f"e_{a} [{_unit(a, 'pos')}]")
-            ax[i, j].grid(alpha=0.3)
-    if has_after:
-        ax[0, 0].set_title("whole run")
-        ax[0, 1].set_title(f"after t = {transient:g} s")
-    else:
-        ax[0, 0].set_title(f"whole run (it ends at t = {t_last:.3g} s, before the {transient:g} s transient)")
-    for j in range(cols):
-        ax[-1, j].set_xlabel("t [s]")
-    fig.suptitle("Tracking errors" + _paper(4, paper_figures))
-    _legend(fig, ax)
-    p = out_dir / "fig4_errors.png"
-    _save(fig, p)
-    plt.close(fig)
-    written.append(p)
-
-    per_axis(
-        "fig5_control.png",
-        "Task-space control input Fx" + _paper(5, paper_figures),
-        lambda lg: lg.Fx,
-        "force",
-        prefix="Fx_",
-    )
-
-    # Fig. 6: the path in its own plane (two projections for a 3-D path), on the world axes it spans
-    panels = path_planes(first.p_des)
-    fig, axs = plt.subplots(1, len(panels), figsize=(6 * len(panels), 6), squeeze=False)
-    world = "xyz"
-    for ax, (i, j) in zip(axs[0], panels):
-        for k, name in enumerate(names):
-            lg = logs[name]
-            ax.plot(lg.p_ee[:, i], lg.p_ee[:, j], label=name, **_style(k))
-            if _stopped(lg):
-                ax.plot(lg.p_ee[-1, i], lg.p_ee[-1, j], "x", color=f"C{k}", ms=9, mew=2, label=f"{name} stopped here")
-        # the desired path on top, thin and dashed: visible even where the actual paths lie on it
-        ax.plot(first.p_des[:, i], first.p_des[:, j], color="k", ls=(0, (4, 3)), lw=1.1, label="desired", zorder=5)
-        ax.set_xlabel(f"world {world[i]} [m]")
-        ax.set_ylabel(f"world {world[j]} [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="best", framealpha=0.8)
-    plane = " and ".join(world[i] + world[j] for i, j in panels)
-    kind = "plane" if len(panels) == 1 else "projections"
-    fig.suptitle(f"End-effector path, world {plane} {kind}" + _paper(6, paper_figures))
-    fig.tight_layout()
-    p = out_dir / "fig6_path.png"
-    _save(fig, p)
-    plt.close(fig)
-    written.append(p)
-
-    # Fig. 7: |e| on a log scale
-    fig, ax = plt.subplots(m, 1, figsize=(8, 2.4 * m + 0.6), sharex=True, squeeze=False)
-    for i, a in enumerate(axes):
-        for k, name in enumerate(names):
-            lg = logs[name]
-            ax[i, 0].semilogy(lg.t, np.maximum(np.abs(lg.e[:, i]), 1e-12), label=name, **_style(k))
-            _mark_stop(ax[i, 0], lg, k, name, label=i == 0)
-        ax[i, 0].set_ylabel(f"|e_{a}| [{_unit(a, 'pos')}]")
-        ax[i, 0].grid(alpha=0.3, which="both")
-    ax[-1, 0].set_xlabel("t [s]")
-    fig.suptitle("Tracking errors, log scale" + _paper(7, paper_figures))
-    _legend(fig, ax)
-    p = out_dir / "fig7_errors_log.png"
-    _save(fig, p)
-    plt.close(fig)
-    written.append(p)
-
-    # Fig. 8: Fx zoom after the force starts (or the window the run has)
-    t0, t1, window = _zoom_window(t_last, t_force_on, transient)
-    fig, ax = plt.subplots(m, 1, figsize=(8, 2.4 * m + 0.6), sharex=True, squeeze=False)
-    for i, a in enumerate(axes):
-        sels = [(logs[name].t >= t0) & (logs[name].t <= t1) for name in names]
-        zs = _zorders([logs[name].Fx[sel, i] for name, sel in zip(names, sels)])
-        for k, name in enumerate(names):
-            lg = logs[name]
-            ax[i, 0].plot(lg.t[sels[k]], lg.Fx[sels[k], i], label=name, zorder=zs[k], **_style(k))
-            _mark_stop(ax[i, 0], lg, k, name, t_window=(t0, t1), label=i == 0)
-        ax[i, 0].set_ylabel(f"Fx_{a} [{_unit(a, 'force')}]")
-        ax[i, 0].grid(alpha=0.3)
-    ax[-1, 0].set_xlabel("t [s]")
-    stopped = [f"{n} (t = {float(logs[n].t[-1]):.3g} s)" for n in names if _stopped(logs[n]) and logs[n].t[-1] < t0]
-    fig.suptitle(
-        f"Control inputs, {window}"
-        + (_paper(8, paper_figures) or " (chattering)")
-        + (f"\nstopped before the window: {', '.join(stopped)}" if stopped else "")
-    )
-    _legend(fig, ax)
-    p = out_dir / "fig8_control_zoom.png"
-    _save(fig, p)
-    plt.close(fig)
-    written.append(p)
     return written

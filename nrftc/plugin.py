@@ -21,13 +21,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
-from .exceptions import ConfigError, check_keys
+from .exceptions import ConfigError, check_keys, key_path
 from .params import REQUIRED, Param
-
-
-def join(path: str, key: str) -> str:
-    """Return the key path ``path.key`` (or ``key`` when ``path`` is empty)."""
-    return f"{path}.{key}" if path else key
 
 
 class Plugin:
@@ -74,7 +69,7 @@ class Plugin:
         given = check_keys(params or {}, cls.defaults, path)
         values: dict[str, Any] = {}
         for p in cls.PARAMS:
-            key = join(path, p.name)
+            key = key_path(path, p.name)
             if p.name in given:
                 values[p.name] = p.validate(given[p.name], key, context)
             elif p.required:
@@ -112,4 +107,7 @@ class Plugin:
         return out
 
 
-__all__ = ["REQUIRED", "Param", "Plugin", "join"]
+#: The key path helper under the name plug-ins import (``join(path, "gain")`` -> ``path.gain``): :func:`key_path`.
+join = key_path
+
+__all__ = ["REQUIRED", "Param", "Plugin", "join", "key_path"]

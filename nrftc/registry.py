@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from typing import Any, Generic, TypeVar
 
-from .exceptions import ConfigError, UnknownName
+from .exceptions import ConfigError, UnknownName, key_path
 
 T = TypeVar("T")
 
@@ -80,7 +80,7 @@ class Registry(Mapping[str, type[T]], Generic[T]):
             spec = {"type": spec}
         if not isinstance(spec, Mapping):
             raise ConfigError(path, spec, f"expected a mapping with a 'type' key (one of: {', '.join(known)})")
-        tpath = f"{path}.type" if path else "type"
+        tpath = key_path(path, "type")
         if "type" not in spec:
             raise ConfigError(tpath, None, f"required key is missing; known: {', '.join(known)}")
         cls = self.lookup(spec["type"], tpath)

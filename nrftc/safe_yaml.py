@@ -26,7 +26,7 @@ from typing import Any
 
 import yaml
 
-from .exceptions import ConfigFileError, YAMLSyntaxError
+from .exceptions import ConfigFileError, YAMLSyntaxError, key_path
 
 MAX_BYTES = 1 << 20
 """Largest config file or text accepted [bytes] (1 MiB; the shipped configs are under 3 KiB)."""
@@ -93,12 +93,6 @@ def _scan_events(text: str, source: str) -> None:
             )
 
 
-def _key_path(path: str, key: Any) -> str:
-    if isinstance(key, int):
-        return f"{path}[{key}]"
-    return f"{path}.{key}" if path else str(key)
-
-
 def _check_duplicates(root: yaml.Node, source: str) -> None:
     """Refuse a mapping that gives one key twice, naming its key path and both lines."""
     seen: set[int] = set()
@@ -119,15 +113,15 @@ def _check_duplicates(root: yaml.Node, source: str) -> None:
                     if key in first:
                         raise ConfigFileError(
                             source,
-                            f"{_key_path(path, key)}: key given twice (lines {first[key].line + 1} and "
+                            f"{key_path(path, key)}: key given twice (lines {first[key].line + 1} and "
                             f"{knode.start_mark.line + 1}); give it once",
                         )
                     first[key] = knode.start_mark
-                    todo.append((vnode, _key_path(path, key)))
+                    todo.append((vnode, key_path(path, key)))
                 else:
                     todo.append((vnode, path))
         elif isinstance(node, yaml.SequenceNode):
-            todo.extend((child, _key_path(path, i)) for i, child in enumerate(node.value))
+            todo.extend((child, key_path(path, i)) for i, child in enumerate(node.value))
 
 
 def load_text(text: str, source: str = "<text>") -> Any:

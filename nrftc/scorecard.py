@@ -200,6 +200,30 @@ def _stopped(err: BaseException) -> tuple[str, str]:
     return "failed", f"{type(err).__name__}: {err}"
 
 
+def _write_card(card: Scorecard, run: Path, manifest: Any, T: float) -> tuple[Path, Path]:
+    """Write ``scorecard.md`` and ``scorecard.json`` into ``run`` (each announced to the manifest first).
+
+    ``T``: the run's length [s] (a push starting at or after it is said to be nominal).
+    """
+    md, js = run / "scorecard.md", run / "scorecard.json"
+    manifest.will_write(md)
+    manifest.will_write(js)
+    cases = card.cases
+    late = [c.name for c in cases if "plant.push" in c.overrides and c.overrides["plant.push"]["t_on"] >= T]
+    note = f"\nThe push starts after the run ends (T = {T:g} s): case 'push' is nominal here.\n" if late else ""
+    atomic_write_text(md, f"# Scorecard: {card.name}\n\n" + card.table() + note)
+    payload = {
+        "name": card.name,
+        "tolerance": card.tolerance,
+        "transient": card.transient,
+        "cases": [{"name": c.name, "description": c.description, "overrides": dict(c.overrides)} for c in cases],
+        "rows": card.rows,
+        "score": card.score,
+    }
+    atomic_write_text(js, json.dumps(payload, indent=2) + "\n")
+    return md, js
+
+
 def run_scorecard(
     config: str | os.PathLike | Mapping,
     out_dir: str | os.PathLike | None = None,
@@ -272,27 +296,7 @@ def run_scorecard(
             first.name, tolerance, first.output["transient"], cases, names, rows, score, unit=unit,
             tv_unit=tv_unit(first.robot.task.axes),
         )  # fmt: skip
-        md, js = run / "scorecard.md", run / "scorecard.json"
-        manifest.will_write(md)
-        manifest.will_write(js)
-        late = [
-            c.name for c in cases if "plant.push" in c.overrides and c.overrides["plant.push"]["t_on"] >= first.sim.T
-        ]
-        note = (
-            f"\nThe push starts after the run ends (T = {first.sim.T:g} s): case 'push' is nominal here.\n"
-            if late
-            else ""
-        )
-        atomic_write_text(md, f"# Scorecard: {first.name}\n\n" + card.table() + note)
-        payload = {
-            "name": first.name,
-            "tolerance": tolerance,
-            "transient": card.transient,
-            "cases": [{"name": c.name, "description": c.description, "overrides": dict(c.overrides)} for c in cases],
-            "rows": rows,
-            "score": score,
-        }
-        atomic_write_text(js, json.dumps(payload, indent=2) + "\n")
+        md, js = _write_card(card, run, manifest, first.sim.T)
     except BaseException as err:
         status, why = _stopped(err)
         with contextlib.suppress(OSError):

@@ -7,9 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from .exceptions import ConfigError
+from .exceptions import ConfigError, key_path
 from .params import REQUIRED, Number, Param, as_float, as_vector
-from .plugin import join
 
 
 def as_window(t_on: Any, t_off: Any, path: str) -> tuple[float, float]:
@@ -18,12 +17,12 @@ def as_window(t_on: Any, t_off: Any, path: str) -> tuple[float, float]:
     Returns:
         (t_on, t_off) as floats, ``t_off = inf`` when None.
     """
-    on = as_float(t_on, join(path, "t_on"))
+    on = as_float(t_on, key_path(path, "t_on"))
     if t_off is None:
         return on, math.inf
-    off = as_float(t_off, join(path, "t_off"))
+    off = as_float(t_off, key_path(path, "t_off"))
     if not off > on:
-        raise ConfigError(join(path, "t_off"), t_off, f"must be > t_on = {on:g} (or null for never)")
+        raise ConfigError(key_path(path, "t_off"), t_off, f"must be > t_on = {on:g} (or null for never)")
     return on, off
 
 
@@ -57,10 +56,10 @@ class WindowedSinusoid:
 
     def __init__(self, amplitude: Any, omega: Any, phase: Any, offset: Any, t_on: Any, t_off: Any, n: int, path: str):
         self.n = n
-        self.amplitude = as_vector(amplitude, n, join(path, "amplitude"))
-        self.omega = as_vector(omega, n, join(path, "omega"))
-        self.phase = as_vector(phase, n, join(path, "phase"))
-        self.offset = as_vector(offset, n, join(path, "offset"))
+        self.amplitude = as_vector(amplitude, n, key_path(path, "amplitude"))
+        self.omega = as_vector(omega, n, key_path(path, "omega"))
+        self.phase = as_vector(phase, n, key_path(path, "phase"))
+        self.offset = as_vector(offset, n, key_path(path, "offset"))
         self.t_on, self.t_off = as_window(t_on, t_off, path)
         self._has_offset = bool(np.any(self.offset != 0.0))
         # per entry in plain floats (a few times cheaper than four NumPy ufuncs on a small vector); the same

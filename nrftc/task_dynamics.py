@@ -98,11 +98,6 @@ class Task:
         index = slice(int(r[0]), int(r[-1]) + 1) if np.all(np.diff(r) == 1) else r
         object.__setattr__(self, "index", index)
 
-    @property
-    def translational_rows(self) -> np.ndarray:
-        """Indices (into the task vector) of the translational axes, shape (k,)."""
-        return np.array([i for i, a in enumerate(self.axes) if not a.startswith("r")], dtype=int)
-
     def coordinates(self, placement: pin.SE3) -> np.ndarray | pin.SE3:
         """Task coordinates of a frame placement: a vector (m,) [m], or the placement itself.
 

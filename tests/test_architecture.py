@@ -3,13 +3,18 @@
 The layers are those of ``docs/architecture.md`` (bottom first). Every module of the package must be
 placed in one; a module may import from its own layer or any lower one, never from a higher one.
 Imports inside functions count too (a lazy import is still a dependency), except those under
-``if TYPE_CHECKING:``.
+``if TYPE_CHECKING:``. Also: no module assigns to another module's attributes (no monkeypatching),
+no import cycle inside a package (a package's ``__init__`` counts), no function over 100 lines, and
+every name of every ``__all__`` resolves. An exception is listed here with its reason.
 """
 
 from __future__ import annotations
 
 import ast
+import importlib
 from pathlib import Path
+
+import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "nrftc"
 
@@ -52,8 +57,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         (
             "nrftc.controller",
             "nrftc.kernels",
-            "nrftc.build",
-            "nrftc.core_terms",
             "nrftc.integrators",
             "nrftc.engines",
             "nrftc.recorder",
@@ -73,7 +76,6 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "experiment setup",
         (
             "nrftc.config",
-            "nrftc.schema",
             "nrftc.model_error",
             "nrftc.scenario",
             "nrftc.defaults",
@@ -83,10 +85,28 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "nrftc.inspection",
         ),
     ),
-    ("outputs", ("nrftc.plots", "nrftc.report", "nrftc.playback", "nrftc.meshcat_playback")),
+    ("outputs", ("nrftc.plots", "nrftc.report", "nrftc.playback")),
     ("runs", ("nrftc.experiment", "nrftc.scorecard", "nrftc.sweep", "nrftc.tune", "nrftc.hw")),
     ("interface", ("nrftc.cli", "nrftc.__main__", "nrftc")),
 )
+
+
+#: modules LAYERS names before they exist, with the reason
+PLANNED = {"nrftc.recorder": "the simulation's log buffers, being added on branch seam"}
+
+#: ``module.attribute`` assignments to another module that are allowed, with the reason
+MODULE_WRITES = {
+    ("nrftc.exceptions", "sys.unraisablehook"): "the interpreter's documented hook, restored when the block ends",
+}
+
+#: functions over MAX_FUNCTION_LINES lines that are allowed for now, with the reason
+LONG_FUNCTIONS = {
+    "nrftc.simulation.simulate": "being split on branch seam",
+    "nrftc.sweep.spec.parse_sweep": "the hand-rolled sweep-file parser, to be replaced by config.schema sections",
+}
+#: packages whose import cycle is allowed for now, with the reason
+CYCLES = {"nrftc.kernels": "the kernels' numba helpers, being moved into a module of their own on branch step"}
+MAX_FUNCTION_LINES = 100
 
 
 def module_name(path: Path) -> str:
@@ -231,8 +251,146 @@ def test_no_module_over_600_lines():
     assert not long, f"modules over 600 lines: {long}"
 
 
+def test_every_layer_entry_names_a_module():
+    known = set(all_modules())
+    stale = [
+        p
+        for _, prefixes in LAYERS
+        for p in prefixes
+        if p not in PLANNED and not any(m == p or m.startswith(p + ".") for m in known)
+    ]
+    assert not stale, f"LAYERS names modules that do not exist: {stale}"
+    assert not [p for p in PLANNED if p in known], "a PLANNED module exists now: drop it from PLANNED"
+
+
+def module_writes(source: str, module: str) -> list[str]:
+    """``name.attr = ...`` (and ``setattr(name, ...)``) in ``source`` where ``name`` is an imported module."""
+    tree = ast.parse(source)
+    package = module.rpartition(".")[0] if not module.endswith("__init__") else module
+    known = all_modules()
+    modules: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            modules.update(a.asname or a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package.split(".")[: len(package.split(".")) - (node.level - 1)] if node.level else []
+            root = ".".join(base + ([node.module] if node.module else []))
+            modules.update(a.asname or a.name for a in node.names if f"{root}.{a.name}" in known)
+    out = []
+    for node in ast.walk(tree):
+        targets: list[ast.expr] = []
+        if isinstance(node, ast.Assign):
+            targets = list(node.targets)
+        elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
+            targets = [node.target]
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id in ("setattr", "delattr")
+            and node.args
+            and isinstance(node.args[0], ast.Name)
+            and node.args[0].id in modules
+        ):
+            out.append(f"{node.args[0].id}.<{node.func.id}>")
+        for target in targets:
+            for t in ast.walk(target):
+                if isinstance(t, ast.Attribute) and isinstance(t.ctx, ast.Store):
+                    base = t.value
+                    while isinstance(base, ast.Attribute):
+                        base = base.value
+                    if isinstance(base, ast.Name) and base.id in modules:
+                        out.append(ast.unparse(t))
+    return out
+
+
+def test_no_module_assigns_to_another_modules_attributes():
+    bad = [
+        f"{m}: {w}"
+        for m, p in all_modules().items()
+        for w in module_writes(p.read_text(), m)
+        if (m, w) not in MODULE_WRITES
+    ]
+    assert not bad, "monkeypatching in nrftc/ (pass the object down instead):\n" + "\n".join(bad)
+
+
+def package_cycles(g: dict[str, set[str]], packages: set[str]) -> dict[str, list[str]]:
+    """Each package's import cycle among its own modules, its ``__init__`` included (package -> cycle)."""
+    out = {}
+    for pkg in sorted(packages):
+        inside = {
+            m: {d for d in deps if d == pkg or d.startswith(pkg + ".")}
+            for m, deps in g.items()
+            if m.startswith(pkg + ".")
+        }
+        inside[pkg] = {d for d in g[pkg] if d.startswith(pkg + ".")}
+        if pkg != "nrftc" and (cycle := find_cycle(inside)):
+            out[pkg] = cycle
+    return out
+
+
+def test_no_import_cycle_inside_a_package():
+    g = graph()
+    bad = {p: c for p, c in package_cycles(g, {m for m in g if _is_package_init(m)}).items() if p not in CYCLES}
+    assert not bad, "import cycles inside a package: " + "; ".join(" -> ".join(c) for c in bad.values())
+
+
+def long_functions(source: str, module: str, limit: int = MAX_FUNCTION_LINES) -> dict[str, int]:
+    """Functions and methods of ``source`` over ``limit`` lines (decorators excluded): qualified name -> lines."""
+    out: dict[str, int] = {}
+
+    def visit(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                name = f"{prefix}.{child.name}"
+                if not isinstance(child, ast.ClassDef) and (n := (child.end_lineno or 0) - child.lineno + 1) > limit:
+                    out[name] = n
+                visit(child, name)
+
+    visit(ast.parse(source), module)
+    return out
+
+
+#: modules that branch step is rewriting: their functions are exempt while it does
+BEING_REWRITTEN = ("nrftc.controller", "nrftc.kernels", "nrftc.task_dynamics")
+
+
+def test_no_function_over_100_lines():
+    found = {
+        name: n
+        for m, p in all_modules().items()
+        if not any(m == r or m.startswith(r + ".") for r in BEING_REWRITTEN)  # being split on branch step
+        for name, n in long_functions(p.read_text(), m).items()
+    }
+    bad = {name: n for name, n in found.items() if name not in LONG_FUNCTIONS}
+    assert not bad, f"functions over {MAX_FUNCTION_LINES} lines (split them, or list one in LONG_FUNCTIONS): {bad}"
+    assert not [f for f in LONG_FUNCTIONS if f not in found], "a LONG_FUNCTIONS entry is short now: drop it"
+
+
+def _public_modules() -> list[str]:
+    return [m for m, p in all_modules().items() if "__all__" in p.read_text() and m != "nrftc.__main__"]
+
+
+@pytest.mark.parametrize("module", _public_modules())
+def test_every_name_in_all_resolves(module):
+    mod = importlib.import_module(module)
+    missing = [name for name in mod.__all__ if not hasattr(mod, name)]
+    assert not missing, f"{module}.__all__ names what it does not have: {missing}"
+    assert len(set(mod.__all__)) == len(mod.__all__), f"{module}.__all__ repeats a name"
+
+
 def test_the_gates_can_fail():
     fake = {"nrftc.robot": {"nrftc.cli"}, "nrftc.cli": {"nrftc.robot"}, "nrftc.params": set()}
     assert upward_imports(fake) == ["nrftc.robot (model) imports nrftc.cli (interface)"]
     assert find_cycle(fake) == ["nrftc.cli", "nrftc.robot", "nrftc.cli"]
     assert find_cycle({"nrftc.cli": {"nrftc.robot"}, "nrftc.robot": set()}) is None
+    patch = "from .. import robot as robot_mod\nimport numpy\n\ndef f():\n    robot_mod.load_models = g\n"
+    patch += "    numpy.x.y = 2\n"
+    assert module_writes(patch, "nrftc.sweep.worker") == ["robot_mod.load_models", "numpy.x.y"]
+    assert module_writes("import os\n\ndef f(self):\n    self.os = os\n", "nrftc.x") == []
+    body = "".join(f"        x = {i}\n" for i in range(MAX_FUNCTION_LINES))
+    assert long_functions(f"class A:\n    def f(self):\n{body}", "m") == {"m.A.f": MAX_FUNCTION_LINES + 1}
+    short = "".join(f"    x = {i}\n" for i in range(MAX_FUNCTION_LINES - 1))
+    assert long_functions(f"def g():\n{short}", "m") == {}
+    pkg = {"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": {"nrftc.k"}, "nrftc.k.b": set()}
+    assert package_cycles(pkg, {"nrftc.k"}) == {"nrftc.k": ["nrftc.k", "nrftc.k.a", "nrftc.k"]}
+    assert package_cycles({"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": set()}, {"nrftc.k"}) == {}

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 import yaml
 
+from nrftc._io import to_builtin
 from nrftc.config import build_experiment, load_yaml
 from nrftc.config.start import joint_map
 from nrftc.defaults import default_config
 from nrftc.exceptions import ConfigError
-from nrftc.experiment import _to_builtin, run_experiment
+from nrftc.experiment import run_experiment
 from nrftc.urdf_loader import example_robot_data_share
 
 from .conftest import ROOT
@@ -23,7 +24,7 @@ needs_erd = pytest.mark.skipif(example_robot_data_share() is None, reason="examp
 
 
 def _resolved(exp) -> dict:
-    return yaml.safe_load(yaml.safe_dump(_to_builtin(exp.resolved), sort_keys=False))
+    return yaml.safe_load(yaml.safe_dump(to_builtin(exp.resolved), sort_keys=False))
 
 
 @pytest.fixture(scope="module")

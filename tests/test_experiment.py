@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 import yaml
 
+from nrftc._io import to_builtin
 from nrftc.cli import main
 from nrftc.config import build_experiment, load_yaml
 from nrftc.exceptions import ConfigError
-from nrftc.experiment import RunDirExists, _to_builtin, run_experiment
+from nrftc.experiment import RunDirExists, run_experiment
 
 from .conftest import ROOT
 
@@ -192,7 +193,7 @@ def test_resolved_config_is_a_fixed_point_and_reruns_bit_for_bit(paper_run, tmp_
     cfg = yaml.safe_load((paper_run.run_dir / "config.yaml").read_text())
     assert "x0" not in cfg["start"] and len(cfg["start"]["q0"]) == 2  # the IK solution replaced x0
     again_resolved = build_experiment(cfg, source="config.yaml", base_dir=tmp_path).resolved
-    assert yaml.safe_load(yaml.safe_dump(_to_builtin(again_resolved), sort_keys=False)) == cfg
+    assert yaml.safe_load(yaml.safe_dump(to_builtin(again_resolved), sort_keys=False)) == cfg
     p = tmp_path / "config.yaml"
     p.write_text(yaml.safe_dump(cfg, sort_keys=False))
     out = tmp_path / "again"

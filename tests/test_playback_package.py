@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-import nrftc.meshcat_playback as old_path
 import nrftc.playback as pb
 from nrftc.exceptions import BrowserError, NrftcError, PlaybackError
 from nrftc.playback import _assets, animation, export
@@ -91,12 +90,6 @@ def test_page_inlines_the_viewer_and_loader_scripts():
     assert f'document.getElementById("meshcat-pane"));\n\n{loader}\n</script>' in text
     contents = pb.read_playback_html(text)
     assert contents.meta == {"duration": 0.0} and contents.commands == []
-
-
-def test_old_path_reexports_the_public_names():
-    assert old_path.__all__ == pb.__all__
-    for name in pb.__all__:
-        assert getattr(old_path, name) is getattr(pb, name), name
 
 
 def test_playback_errors_are_in_the_one_tree():

@@ -22,9 +22,8 @@ import dataclasses
 from collections.abc import Callable, Mapping
 from typing import Any, ClassVar, TypeVar
 
-import numpy as np
-
-from ..exceptions import ConfigError, check_keys
+from .._io import to_builtin
+from ..exceptions import ConfigError, check_keys, key_path
 from ..params import as_float, as_int, as_vector
 
 #: a validator: ``check(value, key_path) -> canonical value``; raises ConfigError naming the key path
@@ -52,11 +51,6 @@ def setting(default: Any = None, *, check: Check | None = None, unit: str = "", 
     if emit not in EMIT:
         raise ValueError(f"emit must be one of {EMIT}, got {emit!r}")
     return dataclasses.field(default=default, metadata={"check": check, "unit": unit, "doc": doc, "emit": emit})
-
-
-def join(path: str, key: str) -> str:
-    """The key path of ``key`` inside ``path`` (``"sim" + "T" -> "sim.T"``; top level: ``"T"``)."""
-    return f"{path}.{key}" if path else key
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,7 +97,7 @@ class Section:
             value = given[f.name] if f.name in given else f.default
             check = f.metadata.get("check")
             if isinstance(check, section) or (check is not None and not (value is None and f.default is None)):
-                value = check(value, join(path, f.name))
+                value = check(value, key_path(path, f.name))
             values[f.name] = value
         return cls(**cls.finish(values, path, given))
 
@@ -126,23 +120,8 @@ class Section:
             emit = f.metadata.get("emit", "always")
             if emit == "never" or (emit == "if_set" and value is None):
                 continue
-            out[f.name] = plain(value)
+            out[f.name] = to_builtin(value)
         return out
-
-
-def plain(value: Any) -> Any:
-    """``value`` with sections, arrays, tuples and numpy scalars turned into builtin YAML types."""
-    if isinstance(value, Section):
-        return value.to_dict()
-    if isinstance(value, Mapping):
-        return {k: plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
 
 
 # --------------------------------------------------------------------------- validators

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from ..exceptions import ConfigError, TaskError, as_config_error
+from ..exceptions import ConfigError, TaskError, as_config_error, key_path
 from ..params import as_float
 from ..task_dynamics import DAMPING, SIGMA_THRESHOLD, parse_task
 from .schema import Section, flag, integer, number, section, setting, text, vector
@@ -181,7 +181,7 @@ class RobotSection(Section):
         if tip is not None:
             if values["ee_frame"] is not None and values["ee_frame"] != tip:
                 raise ConfigError(
-                    f"{path}.chain.tip" if path else "chain.tip",
+                    key_path(path, "chain.tip"),
                     tip,
                     f"differs from robot.ee_frame {values['ee_frame']!r}: they name the same frame; give one",
                 )

@@ -8,9 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, key_path
 from ..params import Param, as_vector
-from ..plugin import join
 from .base import Disturbance
 
 PAPER_AMPLITUDES = (1.1, 1.3)
@@ -44,7 +43,7 @@ class PaperDisturbance(Disturbance):
     def setup(self, path: str, context: Mapping[str, Any]) -> None:
         """Validate the parameters (key paths under ``path``) and precompute."""
         amplitudes = self.params["amplitudes"]
-        apath = join(path, "amplitudes")
+        apath = key_path(path, "amplitudes")
         if amplitudes is PAPER_AMPLITUDES and self.nv != 2:
             raise _missing(apath, self.nv)
         self.amplitudes = as_vector(amplitudes, self.nv, apath)

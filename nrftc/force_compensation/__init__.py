@@ -32,21 +32,11 @@ def register_force_compensation(name: str, cls: type[ForceCompensation], replace
     FORCE_COMPENSATIONS.register(name, cls, replace)
 
 
-def force_compensation_class(name: str, path: str = "force_compensation") -> type[ForceCompensation]:
-    """Look a force-compensation term up by name.
-
-    Raises:
-        UnknownName: not registered, listing the known names.
-    """
-    return FORCE_COMPENSATIONS.lookup(name, path)
-
-
 __all__ = [
     "FORCE_COMPENSATIONS",
     "BoundCompensation",
     "ForceCompensation",
     "MeasuredCompensation",
     "NoCompensation",
-    "force_compensation_class",
     "register_force_compensation",
 ]

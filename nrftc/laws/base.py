@@ -16,8 +16,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..exceptions import ConfigError, _suggest
-from ..plugin import Plugin, join
+from ..exceptions import ConfigError, key_path, suggestion
+from ..plugin import Plugin
 from ..registry import Registry
 
 
@@ -107,19 +107,19 @@ class ControlLaw(Plugin, ABC):
             if value is not None and key not in cls.parts:
                 own = cls.own_parts.get(key)
                 what = f"has its own {own} {key}" if own else f"takes no {key}"
-                raise ConfigError(join(path, key), value, f"{where} {what}; leave {key} out")
+                raise ConfigError(key_path(path, key), value, f"{where} {what}; leave {key} out")
         out: dict[str, str] = {}
         for key, part in cls.parts.items():
             value = given.get(key)
             if part.fixed and value not in (None, part.default):
                 raise ConfigError(
-                    join(path, key),
+                    key_path(path, key),
                     value,
                     f"law {cls.name!r} uses {key} {part.default!r} (eq. of its name); "
                     f"use law 'nrftc' to combine other {key}s",
                 )
             name = part.default if value is None else value
-            part.family.lookup(name, join(path, key))
+            part.family.lookup(name, key_path(path, key))
             out[key] = name
         return out
 
@@ -202,8 +202,8 @@ def refuse_unknown(params: Mapping[str, Any], valid: Mapping[str, Any], path: st
     for key in params:
         if key not in valid:
             raise ConfigError(
-                join(path, str(key)),
+                key_path(path, str(key)),
                 params[key],
-                f"not a parameter of law {law!r} with these parts{_suggest(str(key), list(valid))}; "
+                f"not a parameter of law {law!r} with these parts{suggestion(str(key), list(valid))}; "
                 f"valid: {', '.join(valid)}",
             )

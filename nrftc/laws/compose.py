@@ -5,8 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
+from .._io import to_builtin
 from ..exceptions import ConfigError
 from ..force_compensation import FORCE_COMPENSATIONS, ForceCompensation
 from . import LAWS, ControlLaw
@@ -53,13 +52,9 @@ def compose_law(
         "law": law_name,
         "force_compensation": fc_kind,
         "params": {
-            **{k: _plain(v) for k, v in valid.items() if v is not None},
-            **{k: _plain(v) for k, v in params.items()},
+            **{k: to_builtin(v) for k, v in valid.items() if v is not None},
+            **{k: to_builtin(v) for k, v in params.items()},
         },
         **parts,
     }
     return law, fc, resolved
-
-
-def _plain(v: Any) -> Any:
-    return v.tolist() if isinstance(v, np.ndarray) else v

@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError, _suggest
+from ..exceptions import ConfigError, suggestion
 from ..plugin import Plugin
 
 SALT = 0x706C616E74  # "plant": keeps these streams apart from other users of the same seed
@@ -104,7 +104,7 @@ def frame_in_context(frame: str | None, path: str, context: Mapping[str, Any]) -
         raise ConfigError(path, frame, "needs the plant's model and frame in the build context")
     names = [f.name for f in model.frames]
     if not isinstance(name, str) or name not in names:
-        raise ConfigError(f"{path}.frame", name, f"not a frame of the model{_suggest(str(name), names)}")
+        raise ConfigError(f"{path}.frame", name, f"not a frame of the model{suggestion(str(name), names)}")
     return model, int(model.getFrameId(name)), name
 
 

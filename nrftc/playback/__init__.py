@@ -91,8 +91,6 @@ Modules, by job (each uses only those listed before it, the helpers ``_deps`` (l
 * :mod:`~nrftc.playback.view`: ``nrftc view RUN_DIR``;
 * :mod:`~nrftc.playback.browser`: a headless Chromium driver and :func:`screenshot_playback` (independent
   of the others).
-
-``nrftc.meshcat_playback`` is the old path of this package's public names and re-exports them.
 """
 
 from ..exceptions import BrowserError, PlaybackError

@@ -185,6 +185,17 @@ def fit_distance(rel: np.ndarray, direction: np.ndarray, up: np.ndarray, pad: fl
     return float(max(need.max() * 1.1, 1e-3))
 
 
+def _timeline(motions: list, side_by_side: bool, offset: Sequence[float] | None, beside: np.ndarray):
+    """``(offsets (k, 3) [m], starts (k,) [s], total [s])``: side by side (``offset`` apart, default ``beside``)
+    all at once, else one after another at the same place."""
+    k = len(motions)
+    if side_by_side and k > 1:
+        step = np.asarray(offset, dtype=float).reshape(3) if offset is not None else beside
+        return np.arange(k)[:, None] * step[None, :], np.zeros(k), max(m.duration for m in motions)
+    durations = np.array([m.duration for m in motions])
+    return np.zeros((k, 3)), np.r_[0.0, np.cumsum(durations)[:-1]], float(durations.sum())
+
+
 def layout(
     robot: Any,
     logs: dict[str, Log],
@@ -224,20 +235,7 @@ def layout(
     else:  # a set-point: frame the arm
         direction = view_direction(robot_points, up)
     k = len(motions)
-    if side_by_side and k > 1:
-        step = (
-            np.asarray(offset, dtype=float).reshape(3)
-            if offset is not None
-            else 2.2 * r * unit(np.cross(up, direction))
-        )
-        offsets = np.arange(k)[:, None] * step[None, :]
-        starts = np.zeros(k)
-        total = max(m.duration for m in motions)
-    else:
-        offsets = np.zeros((k, 3))
-        durations = np.array([m.duration for m in motions])
-        starts = np.r_[0.0, np.cumsum(durations)[:-1]]
-        total = float(durations.sum())
+    offsets, starts, total = _timeline(motions, side_by_side, offset, 2.2 * r * unit(np.cross(up, direction)))
     extent = float(np.ptp(robot_points, axis=0).max()) or r  # the arm's size [m]
     fmax = max((float(np.linalg.norm(m.force, axis=1).max()) for m in motions if m.force is not None), default=0.0)
     if force_scale is None:

@@ -13,7 +13,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from ..exceptions import PlaybackError, closest
+from ..exceptions import PlaybackError, suggestion
 
 #: The log fields playback reads (``t``, ``q``, ``p_ee`` required).
 LOG_FIELDS = ("t", "q", "p_ee", "p_des", "f_world")
@@ -147,8 +147,7 @@ def select(logs: dict[str, _V], controller: str | Sequence[str] | None) -> dict[
     names = [controller] if isinstance(controller, str) else list(controller)
     for name in names:
         if name not in logs:
-            best = closest(name, logs)
-            hint = f" (did you mean {best[0]!r}?)" if best else ""
+            hint = suggestion(name, list(logs))
             raise PlaybackError(f"unknown controller {name!r}{hint}; logged: {', '.join(logs)}")
     return {name: logs[name] for name in names}
 

@@ -24,9 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from ..exceptions import ConfigError
+from .._io import to_builtin
+from ..exceptions import ConfigError, suggestion
 from ..urdf_loader import ModelCache
-from .spec import PER_AXIS_METRICS, SweepError, SweepPointError, SweepSpec, _suggest, format_override
+from .spec import PER_AXIS_METRICS, SweepError, SweepPointError, SweepSpec, format_override
 from .urdf_variants import is_urdf_key, masses_for, write_variant
 from .worker import process_models
 
@@ -100,7 +101,7 @@ def translate_key(key: str, names: Sequence[str], where: str, source: str = "") 
         raise SweepError(
             where,
             key,
-            f"no controller named {name!r}{_suggest(name, list(names))}; controllers: {', '.join(names)}",
+            f"no controller named {name!r}{suggestion(name, list(names))}; controllers: {', '.join(names)}",
             source,
         )
     return f"controllers[{list(names).index(name)}]" + key[m.end() :]
@@ -155,7 +156,7 @@ def prepare(spec: SweepSpec, variant_dir: str | Path, models: ModelCache | None 
                 raise SweepError(
                     f"controllers[{i}]",
                     c,
-                    f"no such controller in the base{_suggest(c, names)}; controllers: {', '.join(names)}",
+                    f"no such controller in the base{suggestion(c, names)}; controllers: {', '.join(names)}",
                     spec.source,
                 )
         selected = [n for n in names if n in spec.controllers]
@@ -352,24 +353,9 @@ def point_config(prep: Prepared, point: Point) -> dict:
     return cfg
 
 
-def canonical(obj: Any) -> Any:
-    """JSON-ready copy: numpy scalars/arrays as Python values, tuples as lists, keys as strings."""
-    if isinstance(obj, dict):
-        return {str(k): canonical(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [canonical(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return canonical(obj.tolist())
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    return obj
-
-
 def config_hash(resolved: dict) -> str:
     """Hash of a resolved config: sha256 of its canonical JSON (sorted keys), first 16 hex digits."""
-    text = json.dumps(canonical(resolved), sort_keys=True, separators=(",", ":"), allow_nan=True)
+    text = json.dumps(to_builtin(resolved), sort_keys=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

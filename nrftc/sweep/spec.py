@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, NrftcError, closest
+from ..exceptions import ConfigError, NrftcError, suggestion
 from .units import AXIS_UNITS, COUNT_METRICS, FRACTION_METRICS, METRIC_LABELS, METRIC_UNITS, geometric, metric_unit
 
 SWEEP_KEYS = (
@@ -114,11 +114,6 @@ class TooManyPoints(SweepError):
 
 class SchedulerUnreachable(NrftcError, ConnectionError):
     """A Dask scheduler address that does not answer (or is malformed)."""
-
-
-def _suggest(name: str, candidates: list[str]) -> str:
-    best = closest(name, candidates)
-    return f" (did you mean {best[0]!r}?)" if best else ""
 
 
 @dataclass(frozen=True)
@@ -306,7 +301,7 @@ def _parse_success(value: Any, source: str) -> dict[str, dict[str, float]]:
         p = f"success.{k}"
         base = str(k).split(".")[0]
         if str(k) not in SCALAR_METRICS and base not in PER_AXIS_METRICS:
-            raise _err(p, v, f"unknown metric{_suggest(str(k), known)}; metrics: {', '.join(known)}", source)
+            raise _err(p, v, f"unknown metric{suggestion(str(k), known)}; metrics: {', '.join(known)}", source)
         if isinstance(v, Mapping):
             bad = [b for b in v if b not in ("min", "max")]
             if bad or not v:
@@ -383,7 +378,7 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
             raise _err(
                 str(key),
                 data[key],
-                f"unknown key{_suggest(str(key), list(SWEEP_KEYS))}; valid: {', '.join(SWEEP_KEYS)}",
+                f"unknown key{suggestion(str(key), list(SWEEP_KEYS))}; valid: {', '.join(SWEEP_KEYS)}",
                 source,
             )
     here = Path(source).resolve().parent if source else Path(base_dir or Path.cwd()).resolve()
@@ -407,7 +402,7 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
         base_cfg, base_source, bdir = dict(data["config"]), source, here
     mode = data.get("mode", "grid")
     if mode not in MODES:
-        raise _err("mode", mode, f"expected one of {', '.join(MODES)}{_suggest(str(mode), list(MODES))}", source)
+        raise _err("mode", mode, f"expected one of {', '.join(MODES)}{suggestion(str(mode), list(MODES))}", source)
     samples = data.get("samples")
     if mode == "grid":
         if samples is not None:
@@ -435,7 +430,7 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
                 raise _err(
                     f"{p}.{k}",
                     ax[k],
-                    f"unknown key{_suggest(str(k), list(AXIS_KEYS))}; valid: {', '.join(AXIS_KEYS)}",
+                    f"unknown key{suggestion(str(k), list(AXIS_KEYS))}; valid: {', '.join(AXIS_KEYS)}",
                     source,
                 )
         key = ax.get("key")

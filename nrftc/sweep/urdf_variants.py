@@ -19,7 +19,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from pathlib import Path
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, suggestion
 
 PREFIX = "urdf.mass"
 INERTIA_ATTRS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -64,11 +64,8 @@ def write_variant(urdf: str | os.PathLike, masses: Mapping[str, float], out_dir:
         link = links.get(name)
         node = link.find("inertial/mass") if link is not None else None
         if node is None or float(node.get("value", "0")) <= 0:
-            from ..exceptions import closest
-
             known = list(massive_links(src))
-            best = closest(name, known)
-            hint = f" (did you mean {best[0]!r}?)" if best else ""
+            hint = suggestion(name, known)
             raise ConfigError(key, mass, f"not a link with a mass in {src.name}{hint}; links: {', '.join(known)}")
         if not float(mass) > 0:
             raise ConfigError(key, mass, "a link mass must be > 0 [kg]")

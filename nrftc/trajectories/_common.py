@@ -9,9 +9,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, key_path
 from ..params import Param, as_vector
-from ..plugin import join
 
 # --------------------------------------------------------------------------- value checks
 
@@ -89,10 +88,10 @@ def plane_axes(plane: Any, axes: Any, path: str) -> tuple[np.ndarray, np.ndarray
     if axes is None:
         plane = "xy" if plane is None else plane
         if plane not in _PLANES:
-            raise ConfigError(join(path, "plane"), plane, f"must be one of: {', '.join(PLANES)}")
+            raise ConfigError(key_path(path, "plane"), plane, f"must be one of: {', '.join(PLANES)}")
         u, w = _PLANES[plane]
         return np.array(u), np.array(w)
-    apath = join(path, "axes")
+    apath = key_path(path, "axes")
     if plane not in (None, "xy"):
         raise ConfigError(apath, axes, f"give either plane ({plane!r}) or axes, not both")
     arr = as_matrix(axes, (2, 3), apath, "two orthonormal 3-vectors [[ux, uy, uz], [wx, wy, wz]]")
@@ -113,7 +112,7 @@ def plane_axes(plane: Any, axes: Any, path: str) -> tuple[np.ndarray, np.ndarray
 def refuse_plane_and_axes(params: Mapping[str, Any] | None, path: str) -> None:
     """Raise ConfigError if a spec gives both ``plane`` and ``axes`` (even ``plane: xy``)."""
     if params and params.get("axes") is not None and params.get("plane") is not None:
-        raise ConfigError(join(path, "axes"), params["axes"], "give either plane or axes, not both")
+        raise ConfigError(key_path(path, "axes"), params["axes"], "give either plane or axes, not both")
 
 
 ROTATION_KEYS = ("rpy", "quaternion", "matrix")
@@ -140,7 +139,7 @@ def rotation_from(value: Mapping[str, Any], path: str) -> np.ndarray:
     if len(given) != 1:
         raise ConfigError(path, dict(value), f"give exactly one of: {', '.join(ROTATION_KEYS)} (got {len(given)})")
     key = given[0]
-    kpath = join(path, key)
+    kpath = key_path(path, key)
     raw = value[key]
     if key == "rpy":
         rpy = as_vector(raw, 3, kpath, broadcast=False)

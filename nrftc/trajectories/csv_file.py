@@ -12,9 +12,8 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import BPoly, CubicSpline
 
-from ..exceptions import ConfigError, ConfigFileError, closest
+from ..exceptions import ConfigError, ConfigFileError, key_path, suggestion
 from ..params import Param, as_choice
-from ..plugin import join
 from ._common import PiecewisePolynomial
 from .base import Trajectory, TrajectorySample
 
@@ -80,8 +79,8 @@ class CsvTrajectory(Trajectory):
         file = self.params["file"]
         bc = self.params["bc"]
         base_dir = context["base_dir"]
-        fpath = join(path, "file")
-        self.bc = as_choice(bc, join(path, "bc"), list(BOUNDARY_CONDITIONS))
+        fpath = key_path(path, "file")
+        self.bc = as_choice(bc, key_path(path, "bc"), list(BOUNDARY_CONDITIONS))
         if not isinstance(file, (str, Path)) or not str(file):
             raise ConfigError(fpath, file, "expected the path of a CSV file")
         resolved = Path(file).expanduser()
@@ -131,8 +130,7 @@ def _read(file: Path, fpath: str, raw: Any) -> tuple[np.ndarray, np.ndarray, np.
         raise fail(f"line {hline}: no header row (expected column names from: {', '.join(COLUMNS)})")
     for j, name in enumerate(names, start=1):
         if name not in COLUMNS:
-            hint = closest(name, COLUMNS) if len(name) <= 8 else []
-            sug = f" (did you mean {hint[0]!r}?)" if hint else ""
+            sug = suggestion(name, COLUMNS) if len(name) <= 8 else ""
             raise fail(f"line {hline}: header cell {j} is not a column name{sug}; valid columns: {', '.join(COLUMNS)}")
         if names.count(name) > 1:
             raise fail(f"line {hline}: column {name!r} appears more than once")

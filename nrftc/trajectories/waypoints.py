@@ -8,9 +8,8 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, key_path
 from ..params import Param
-from ..plugin import join
 from ._common import PiecewisePolynomial, as_matrix
 from .base import Trajectory, TrajectorySample
 
@@ -51,7 +50,7 @@ class Waypoints(Trajectory):
         """Validate the parameters (key paths under ``path``) and precompute."""
         points = self.params["points"]
         times = self.params["times"]
-        ppath, tpath = join(path, "points"), join(path, "times")
+        ppath, tpath = key_path(path, "points"), key_path(path, "times")
         self.points = as_matrix(points, (None, 3), ppath, "a list of K >= 2 points [x, y, z] [m]")
         k = self.points.shape[0]
         if k < 2:

@@ -155,6 +155,50 @@ def _describe(params: dict[str, Any]) -> str:
     return ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items())
 
 
+def _open_study(setup: Setup, out: Path) -> Any:
+    """The Optuna study in ``out``'s journal: created (its start trials enqueued) or resumed.
+
+    A trial in flight when an earlier run was killed is marked failed (a resume asks new ones).
+    """
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+    from optuna.trial import TrialState
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    spec = setup.spec
+    storage = JournalStorage(JournalFileBackend(str(out / JOURNAL)))
+    directions: list[Any] = ["minimize", "minimize"] if spec.pareto else ["minimize"]
+    study = optuna.create_study(
+        storage=storage,
+        study_name=spec.name,
+        directions=directions,
+        load_if_exists=True,
+        sampler=make_sampler(spec, spec.seed),
+    )
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):  # in flight when a run was killed
+        study.tell(t.number, state=TrialState.FAIL)
+    if not study.trials:
+        for kind, params in start_params(setup):
+            study.enqueue_trial(params, user_attrs={"start": kind})
+    return study
+
+
+def _count(result: TuneResult, setup: Setup, study: Any, pick: str | None) -> None:
+    """Fill ``result``'s trial counts and its chosen trial from the study."""
+    from optuna.trial import TrialState
+
+    from .outputs import chosen_trial
+
+    states = [t.state for t in study.trials]
+    result.n_trials = sum(s in (TrialState.COMPLETE, TrialState.PRUNED) for s in states)
+    result.n_pruned = sum(s == TrialState.PRUNED for s in states)
+    result.n_failed = sum(s == TrialState.FAIL for s in states)
+    best = chosen_trial(setup, study, pick)
+    if best is not None:
+        result.best, result.best_params, result.best_value = best.number, dict(best.params), list(best.values)
+
+
 def drive(
     setup: Setup,
     folder: Folder,
@@ -165,32 +209,15 @@ def drive(
     scheduler: str | None,
 ) -> TuneResult:
     """Run the study to ``target`` finished trials (see :mod:`nrftc.tune.study`); write the outputs at the end."""
-    import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
     from optuna.trial import TrialState
 
     from .outputs import write_outputs
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     spec = setup.spec
     out, man = folder.path, folder.manifest
     man.wrote(sorted((out / "urdf").glob("*.urdf")) if (out / "urdf").is_dir() else [])
-    storage = JournalStorage(JournalFileBackend(str(out / JOURNAL)))
-    directions: list[Any] = ["minimize", "minimize"] if spec.pareto else ["minimize"]
-    study = optuna.create_study(
-        storage=storage,
-        study_name=spec.name,
-        directions=directions,
-        load_if_exists=True,
-        sampler=make_sampler(spec, spec.seed),
-    )
+    study = _open_study(setup, out)
     result = TuneResult(out, "running")
-    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):  # in flight when a run was killed
-        study.tell(t.number, state=TrialState.FAIL)
-    if not study.trials:
-        for kind, params in start_params(setup):
-            study.enqueue_trial(params, user_attrs={"start": kind})
     dists = distributions(spec)
     L = setup.theory.L if setup.theory is not None else math.nan
     man.data.update(
@@ -265,15 +292,7 @@ def drive(
         if remote is not None:
             remote.discard()
     result.files = write_outputs(setup, study, out, man, pick)
-    states = [t.state for t in study.trials]
-    result.n_trials = sum(s in (TrialState.COMPLETE, TrialState.PRUNED) for s in states)
-    result.n_pruned = sum(s == TrialState.PRUNED for s in states)
-    result.n_failed = sum(s == TrialState.FAIL for s in states)
-    from .outputs import chosen_trial
-
-    best = chosen_trial(setup, study, pick)
-    if best is not None:
-        result.best, result.best_params, result.best_value = best.number, dict(best.params), list(best.values)
+    _count(result, setup, study, pick)
     man.data.update(trials_finished=result.n_trials, best_trial=result.best, errors=result.messages)
     message = "" if error is None else _one_line(error)
     man.finish(result.status, message)

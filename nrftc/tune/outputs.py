@@ -24,7 +24,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .._io import atomic_path, atomic_write_text, md_text
+from .._io import atomic_path, atomic_write_text, md_text, to_builtin
 from ..scorecard import TOLERANCE
 from ..sweep import results as res
 from .study import Setup, trial_config
@@ -110,12 +110,11 @@ def chosen_trial(setup: Setup, study, pick: str | None):
 def best_config(setup: Setup, params: dict[str, Any]) -> dict:
     """The resolved experiment of ``params`` on the base (with ``set``), ready for ``nrftc run`` as is."""
     from ..config import build_experiment
-    from ..sweep.points import canonical
 
     spec = setup.spec
     raw = trial_config(setup, None, params)
     exp = build_experiment(raw, source=spec.base_source, base_dir=spec.base_dir, models=setup.models)
-    resolved = canonical(exp.resolved)
+    resolved = to_builtin(exp.resolved)
     urdf = resolved.get("robot", {}).get("urdf")
     if isinstance(urdf, str):
         cand = (Path(spec.base_dir) / urdf).expanduser()
@@ -250,6 +249,26 @@ def _scenario_table(setup: Setup, study, chosen, rows: dict[tuple[int, str], dic
     return lines
 
 
+def _write_pareto(setup: Setup, study, out: Path, man) -> list[str]:
+    """Write ``pareto.csv`` (the front, tracking ascending) and return its ``report.md`` section."""
+    spec = setup.spec
+    front = sorted(study.best_trials, key=lambda t: t.values[0])
+    man.will_write(out / "pareto.csv")
+    with atomic_path(out / "pareto.csv", suffix=".csv") as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["trial", *[p.name for p in spec.params], "tracking", "chattering"])
+        for t in front:
+            w.writerow([t.number, *[t.params[p.name] for p in spec.params], *t.values])
+    lines = [
+        "## Pareto front (tracking vs chattering)",
+        "",
+        "| trial | params | tracking | chattering |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {t.number} | {_params(t.params)} | {t.values[0]:.4g} | {t.values[1]:.4g} |" for t in front]
+    return [*lines, ""]
+
+
 def write_outputs(setup: Setup, study, out: Path, man, pick: str | None) -> list[Path]:
     """Merge the table, write ``best.yaml``, ``report.md`` and the figures (each recorded in the manifest first)."""
     import yaml
@@ -313,22 +332,8 @@ def write_outputs(setup: Setup, study, out: Path, man, pick: str | None) -> list
             "",
         ]
     if spec.pareto:
-        front = sorted(study.best_trials, key=lambda t: t.values[0])
-        man.will_write(out / "pareto.csv")
-        with atomic_path(out / "pareto.csv", suffix=".csv") as tmp, open(tmp, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["trial", *[p.name for p in spec.params], "tracking", "chattering"])
-            for t in front:
-                w.writerow([t.number, *[t.params[p.name] for p in spec.params], *t.values])
+        lines += _write_pareto(setup, study, out, man)
         files.append(out / "pareto.csv")
-        lines += [
-            "## Pareto front (tracking vs chattering)",
-            "",
-            "| trial | params | tracking | chattering |",
-            "|---|---|---|---|",
-        ]
-        lines += [f"| {t.number} | {_params(t.params)} | {t.values[0]:.4g} | {t.values[1]:.4g} |" for t in front]
-        lines.append("")
     figs = out / "figures"
     figs.mkdir(exist_ok=True)
     plots = [("objective.png", lambda p: _fig_history(study, setup, p))]

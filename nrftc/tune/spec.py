@@ -37,9 +37,9 @@ from pathlib import Path
 from typing import Any
 
 from ..config.schema import Section, integer, section, setting, text
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, suggestion
 from ..scorecard import perturbations
-from ..sweep.spec import PER_AXIS_METRICS, POINT_LIMIT, SCALAR_METRICS, _axis_values, _suggest, format_override
+from ..sweep.spec import PER_AXIS_METRICS, POINT_LIMIT, SCALAR_METRICS, _axis_values, format_override
 
 OBJECTIVES = ("worst", "mean", "pareto")
 SAMPLERS = ("tpe", "cmaes", "random", "nsga2")
@@ -120,7 +120,9 @@ def _metric_check(value: Any, path: str) -> str:
         raise ConfigError(path, value, f"expected a metric name; metrics: {', '.join(METRICS)}")
     base = value.split(".")[0]
     if value not in SCALAR_METRICS and base not in PER_AXIS_METRICS:
-        raise ConfigError(path, value, f"unknown metric{_suggest(value, list(METRICS))}; metrics: {', '.join(METRICS)}")
+        raise ConfigError(
+            path, value, f"unknown metric{suggestion(value, list(METRICS))}; metrics: {', '.join(METRICS)}"
+        )
     return value
 
 
@@ -139,7 +141,9 @@ def _weight(value: Any, path: str) -> float:
 def _choice(choices: tuple[str, ...]):
     def check(value: Any, path: str) -> str:
         if value not in choices:
-            raise ConfigError(path, value, f"expected one of {', '.join(choices)}{_suggest(str(value), list(choices))}")
+            raise ConfigError(
+                path, value, f"expected one of {', '.join(choices)}{suggestion(str(value), list(choices))}"
+            )
         return str(value)
 
     return check
@@ -257,7 +261,7 @@ def _param(name: str, value: Any, source: str) -> ParamRange:
                 raise _err(
                     f"{p}.{k}",
                     value[k],
-                    f"unknown key{_suggest(str(k), ['low', 'high', 'log', 'int', 'step'])}; "
+                    f"unknown key{suggestion(str(k), ['low', 'high', 'log', 'int', 'step'])}; "
                     "valid keys: low, high, log, int, step",
                     source,
                 )
@@ -327,7 +331,7 @@ def _scenarios(value: Any, source: str) -> list[Scenario]:
                     raise _err(
                         p,
                         item,
-                        f"unknown scenario{_suggest(item, ['scorecard', *cases])}; scorecard cases: "
+                        f"unknown scenario{suggestion(item, ['scorecard', *cases])}; scorecard cases: "
                         f"{', '.join(cases)}; or 'scorecard' for all, or {{name, set}}",
                         source,
                     )
@@ -340,7 +344,7 @@ def _scenarios(value: Any, source: str) -> list[Scenario]:
                     raise _err(
                         f"{p}.{k}",
                         item[k],
-                        f"unknown key{_suggest(str(k), list(AXIS_KEYS[:6]))}; an axis "
+                        f"unknown key{suggestion(str(k), list(AXIS_KEYS[:6]))}; an axis "
                         "takes key and one of values, linspace, logspace, range",
                         source,
                     )
@@ -363,7 +367,7 @@ def _scenarios(value: Any, source: str) -> list[Scenario]:
                     raise _err(
                         f"{p}.{k}",
                         item[k],
-                        f"unknown key{_suggest(str(k), ['name', 'set', 'key'])}; a "
+                        f"unknown key{suggestion(str(k), ['name', 'set', 'key'])}; a "
                         "scenario is {name, set} or an axis {key, values}",
                         source,
                     )
@@ -410,7 +414,7 @@ def _constraints(value: Any, params: list[ParamRange], source: str) -> list[Cons
                 raise _err(
                     p,
                     c,
-                    f"unknown metric or tuned param {lhs!r}{_suggest(lhs, [*names, *METRICS])}; "
+                    f"unknown metric or tuned param {lhs!r}{suggestion(lhs, [*names, *METRICS])}; "
                     f"tuned params: {', '.join(names)}; metrics: {', '.join(METRICS)}, max_abs_tau",
                     source,
                 ) from None

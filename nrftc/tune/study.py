@@ -25,8 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ConfigError, NrftcError
-from ..sweep.spec import _suggest
+from ..exceptions import ConfigError, NrftcError, suggestion
 from ..sweep.worker import process_models
 from ..urdf_loader import ModelCache
 from .objective import TheoryStart, param_overrides, theory_start
@@ -149,7 +148,7 @@ def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None, mod
         raise TuneError(f"set ({err.path})", err.value, err.expected, spec.source) from err
     names = [n for n, _ in exp.controller_specs]
     if spec.controller not in names:
-        hint = _suggest(spec.controller, names)
+        hint = suggestion(spec.controller, names)
         raise TuneError(
             "controller",
             spec.controller,
@@ -160,7 +159,7 @@ def prepare(spec: TuneSpec, folder: Path, theory: TheoryStart | None = None, mod
     resolved = exp.resolved["controllers"][index].get("params", {})
     for p in spec.params:
         if p.name not in resolved:
-            hint = _suggest(p.name, list(resolved))
+            hint = suggestion(p.name, list(resolved))
             raise TuneError(
                 f"params.{p.name}",
                 [p.low, p.high],

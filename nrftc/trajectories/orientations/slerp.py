@@ -8,9 +8,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ...exceptions import ConfigError
+from ...exceptions import ConfigError, key_path
 from ...params import Param, as_float
-from ...plugin import join
 from .._common import ROTATION_KEYS, quintic
 from .base import Orientation, OrientationSample
 from .constant import rotation_or_start
@@ -58,15 +57,15 @@ class Slerp(Orientation):
         start = self.params["start"]
         t0 = self.params["t0"]
         start_rotation = context["start_rotation"]
-        spath = join(path, "start")
+        spath = key_path(path, "start")
         if start is None:
             self.R0 = rotation_or_start({}, spath, start_rotation, "the start rotation")
         else:
             self.R0 = rotation_or_start(_as_mapping(start, spath), spath, None, "the start rotation")
-        epath = join(path, "end")
+        epath = key_path(path, "end")
         self.R1 = rotation_or_start(_as_mapping(end, epath), epath, None, "the end rotation")
-        self.duration = as_float(duration, join(path, "duration"), gt=0.0)
-        self.t0 = as_float(t0, join(path, "t0"))
+        self.duration = as_float(duration, key_path(path, "duration"), gt=0.0)
+        self.t0 = as_float(t0, key_path(path, "t0"))
         self.phi = np.asarray(pin.log3(self.R0.T @ self.R1), dtype=float)
         self._axis_world = self.R0 @ self.phi
 
