@@ -260,18 +260,12 @@ def _cmd_check(args) -> int:
 
 
 def _cmd_list(args) -> int:
-    from .disturbances import DISTURBANCES
-    from .force_compensation import FORCE_COMPENSATIONS
-    from .human_forces import HUMAN_FORCES
-    from .laws import LAWS
-    from .robust_terms import ROBUST_TERMS
-    from .surfaces import SURFACES
-    from .trajectories import ORIENTATIONS, TRAJECTORIES
+    from .config.families import FAMILIES
     from .urdf_loader import SHIPPED_ROBOTS
 
-    def section(title, reg):
-        print(f"{title}:")
-        for name, cls in reg.items():
+    for family in FAMILIES:
+        print(f"{family.title}:")
+        for name, cls in family.registry.items():
             eq = getattr(cls, "equation", "")
             eqs = f" (eq. {eq})" if eq else ""
             line = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
@@ -283,19 +277,6 @@ def _cmd_list(args) -> int:
                 how = "fixed" if part.fixed else "default"
                 print(f"  {'':<16}{'':<12} part {key}: {how} {part.default!r}, plus its params")
         print()
-
-    section("sliding surfaces", SURFACES)
-    section("robust terms", ROBUST_TERMS)
-    section("control laws", LAWS)
-    section("force compensation", FORCE_COMPENSATIONS)
-    section("trajectories", TRAJECTORIES)
-    section("orientation profiles", ORIENTATIONS)
-    section("human force models", HUMAN_FORCES)
-    section("joint disturbances", DISTURBANCES)
-    from .plant import FAMILIES
-
-    for key, (registry, _) in FAMILIES.items():
-        section(f"plant.{key} models", registry)
     print("shipped robots (example-robot-data):")
     for name, r in SHIPPED_ROBOTS.items():
         locked = f", locks {', '.join(r.locked_joints)}" if r.locked_joints else ""

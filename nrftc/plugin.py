@@ -14,15 +14,60 @@ and is registered by name in its family's :class:`~nrftc.registry.Registry`. The
 base ``__init__`` resolves the given parameters against ``PARAMS`` (unknown keys refused
 with a did-you-mean, required ones enforced, each value checked and made canonical) and
 stores them in ``self.params``; ``defaults`` (name -> default) is derived from ``PARAMS``.
+
+Every plug-in is built the same way, ``cls.build(params, path, context)`` (or, from a spec
+``{type: name, **params}``, ``REGISTRY.build(spec, path, context)``): ``params`` without ``type``,
+their key path, and the family's typed build context (a :class:`Context`: :class:`ControlContext`
+for surfaces, robust terms, laws and force compensation; ``DisturbanceContext``,
+``HumanForceContext``, ``TrajectoryContext``, ``OrientationContext``, ``PlantContext``,
+``EngineContext`` in their families). A family's ``none`` entry sets ``ideal = True``: it does
+nothing, and a builder leaves it out.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import dataclasses
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from .exceptions import ConfigError, check_keys, key_path
 from .params import REQUIRED, Param
+
+
+class Context(Mapping[str, Any]):
+    """Base of a family's typed build context (a frozen dataclass), also a read-only mapping of its fields.
+
+    As a mapping, ``context["m"]`` reads the same from a typed context as from a plain dict, so a
+    plug-in's :meth:`Plugin.check` and :meth:`Plugin.setup` (and a ``Param`` sized ``"m"``) take either.
+    """
+
+    def _names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(self))  # type: ignore[arg-type]
+
+    def __getitem__(self, key: str) -> Any:
+        if key in self._names():
+            return getattr(self, key)
+        raise KeyError(key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+
+@dataclass(frozen=True)
+class ControlContext(Context):
+    """The build context of the control families: surfaces, robust terms, laws and force compensation.
+
+    Attributes:
+        m: the task dimension.
+        dt: the control period [s].
+    """
+
+    m: int
+    dt: float = 0.0
 
 
 class Plugin:
@@ -34,6 +79,7 @@ class Plugin:
         PARAMS: the parameter declarations, in the order they are listed and checked.
         defaults: name -> default (or ``REQUIRED``), derived from ``PARAMS``; read-only by convention.
         param_attributes: if true, each resolved parameter is also set as an attribute.
+        ideal: true for a family's ``none`` entry (it does nothing: a builder leaves it out).
 
     Attributes:
         params: the resolved parameters in canonical form (floats, (n,) arrays, ...).
@@ -44,6 +90,7 @@ class Plugin:
     PARAMS: ClassVar[tuple[Param, ...]] = ()
     defaults: ClassVar[dict[str, Any]] = {}
     param_attributes: ClassVar[bool] = False
+    ideal: ClassVar[bool] = False
 
     params: dict[str, Any]
 
@@ -79,6 +126,20 @@ class Plugin:
         return cls.check(values, path, context)
 
     @classmethod
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Any) -> Any:
+        """Construct the plug-in: the one construction protocol of every family.
+
+        Args:
+            params: its parameters (a spec without ``type``; None: all defaults).
+            path: their key path, for messages.
+            context: the family's build context (a :class:`Context`, or a mapping with its fields).
+
+        The default calls ``cls(params, path, context)`` (plant parts, engines); a family whose
+        constructor takes other arguments overrides it in its base class.
+        """
+        return cls(params, path, context)  # type: ignore[call-arg]
+
+    @classmethod
     def check(cls, values: dict[str, Any], path: str, context: Mapping[str, Any]) -> dict[str, Any]:
         """Cross-parameter rules: return ``values`` (possibly amended) or raise ConfigError. Default: none."""
         return values
@@ -110,4 +171,4 @@ class Plugin:
 #: The key path helper under the name plug-ins import (``join(path, "gain")`` -> ``path.gain``): :func:`key_path`.
 join = key_path
 
-__all__ = ["REQUIRED", "Param", "Plugin", "join", "key_path"]
+__all__ = ["REQUIRED", "Context", "ControlContext", "Param", "Plugin", "join", "key_path"]

@@ -14,8 +14,9 @@ from collections.abc import Iterator, Mapping
 from typing import Any, Generic, TypeVar
 
 from .exceptions import ConfigError, UnknownName, key_path
+from .plugin import Plugin
 
-T = TypeVar("T")
+T = TypeVar("T", bound=Plugin)
 
 
 class Registry(Mapping[str, type[T]], Generic[T]):
@@ -85,6 +86,21 @@ class Registry(Mapping[str, type[T]], Generic[T]):
             raise ConfigError(tpath, None, f"required key is missing; known: {', '.join(known)}")
         cls = self.lookup(spec["type"], tpath)
         return cls, {k: v for k, v in spec.items() if k != "type"}
+
+    def build(self, spec: Any, path: str, context: Any) -> T:
+        """Build the plug-in a spec names: ``cls.build(params, path, context)`` (:meth:`nrftc.plugin.Plugin.build`).
+
+        Args:
+            spec: ``{"type": name, **params}`` or a bare ``name``.
+            path: the spec's key path, for messages.
+            context: the family's build context.
+
+        Raises:
+            ConfigError: not a mapping, no ``type``, or a bad parameter (named by its key path).
+            UnknownName: ``type`` is not registered (the message lists the known names).
+        """
+        cls, params = self.split(spec, path)
+        return cls.build(params, path, context)
 
     def __getitem__(self, name: str) -> type[T]:
         return self._entries[name]

@@ -92,16 +92,18 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 
 #: modules LAYERS names before they exist, with the reason
-PLANNED = {"nrftc.recorder": "the simulation's log buffers, being added on branch seam"}
+PLANNED: dict[str, str] = {}
 
 #: ``module.attribute`` assignments to another module that are allowed, with the reason
 MODULE_WRITES = {
     ("nrftc.exceptions", "sys.unraisablehook"): "the interpreter's documented hook, restored when the block ends",
+    ("nrftc.cli", "sys.stdout"): "the interpreter's standard stream, guarded against a closed pipe while a command "
+    "runs and restored after it",
 }
 
 #: functions over MAX_FUNCTION_LINES lines that are allowed for now, with the reason
 LONG_FUNCTIONS = {
-    "nrftc.simulation.simulate": "being split on branch seam",
+    "nrftc.simulation.simulate": "being split on branch seam (103 lines after its first step)",
     "nrftc.sweep.spec.parse_sweep": "the hand-rolled sweep-file parser, to be replaced by config.schema sections",
 }
 #: packages whose import cycle is allowed for now, with the reason

@@ -238,3 +238,78 @@ def test_architecture_doc_examples_run_end_to_end_through_yaml(tmp_path):
         for name, reg in FAMILIES.items():
             for key in set(reg) - added[name]:
                 reg.pop(key)
+
+
+def _registries_in_nrftc() -> list[Registry]:
+    """Every Registry object any module of nrftc holds (the CLI entry point left out: it runs)."""
+    import importlib
+    import pkgutil
+
+    found: dict[int, Registry] = {}
+    for info in pkgutil.walk_packages(nrftc.__path__, "nrftc."):
+        if info.name.endswith("__main__"):
+            continue
+        for value in vars(importlib.import_module(info.name)).values():
+            if isinstance(value, Registry):
+                found[id(value)] = value
+    return list(found.values())
+
+
+def test_one_table_holds_every_family():
+    from nrftc.config.families import FAMILIES as TABLE
+
+    assert {id(f.registry) for f in TABLE} == {id(r) for r in _registries_in_nrftc()}
+    assert len({f.key for f in TABLE}) == len(TABLE)
+
+
+def test_the_plant_section_is_derived_from_the_table():
+    from nrftc.config import PlantSection
+    from nrftc.config.families import plant_families
+    from nrftc.engines import ENGINES
+    from nrftc.plant import FAMILIES as PARTS
+
+    keys = [f.plant_key for f in plant_families()]
+    assert keys == [*PARTS, "engine"] and plant_families()[-1].registry is ENGINES
+    assert PlantSection.keys() == ("delay", "seed", *keys)
+    with pytest.raises(
+        nrftc.exceptions.ConfigError, match=r"plant\.fricton = 'urdf': unknown key \(did you mean 'friction'\?\)"
+    ):
+        PlantSection.parse({"fricton": "urdf"}, "plant")
+
+
+def test_null_models_are_flagged_by_an_attribute():
+    from nrftc.config.families import FAMILIES as TABLE
+
+    for family in TABLE:
+        for name, cls in family.registry.items():
+            assert cls.ideal is (name == "none"), f"{family.key}: {name}"
+    assert not hasattr(nrftc.config.loader, "NoForce")
+
+
+def test_every_family_builds_through_its_registry_with_a_typed_context():
+    from nrftc.disturbances import DisturbanceContext, make_disturbance
+    from nrftc.human_forces import HumanForceContext, make_human_force
+    from nrftc.plugin import ControlContext
+    from nrftc.trajectories import OrientationContext, TrajectoryContext, make_orientation, make_trajectory
+
+    ctl = ControlContext(2, 1e-3)
+    assert SURFACES.build({"type": "nfts"}, "s", ctl).m == 2
+    st = ROBUST_TERMS.build("super_twisting", "r", {"m": 2, "dt": 1e-3})  # a plain mapping still works
+    assert (st.m, st.dt) == (2, 1e-3)
+    assert FORCE_COMPENSATIONS.build({"type": "bound", "f_bar": 5.6}, "f", ctl).params["f_bar"].tolist() == [5.6] * 2
+    law = LAWS["nrftc"].build({"surface": "linear", "k1": 3.0}, "p", ctl)
+    assert law.part_names["surface"] == "linear" and law.robust.params["k1"].tolist() == [3.0, 3.0]
+    spec = {"type": "noise", "std": 0.5}
+    a = DISTURBANCES.build(spec, "d", DisturbanceContext(2, seed=7))
+    b = make_disturbance(spec, 2, "d", seed=7)
+    q = np.zeros(2)
+    assert np.array_equal(a.torque(0.1, q, q), b.torque(0.1, q, q))
+    f = HUMAN_FORCES.build({"type": "constant", "value": [1.0, 2.0]}, "h", HumanForceContext(("x", "y")))
+    assert np.array_equal(
+        f.force(0.0, q, q), make_human_force({"type": "constant", "value": [1.0, 2.0]}, ["x", "y"]).force(0.0, q, q)
+    )
+    circle = {"type": "circle", "centre": [0.5, 0, 0], "radius": 0.1, "omega": 3.0, "orientation": "constant"}
+    t = TRAJECTORIES.build(circle, "trajectory", TrajectoryContext())
+    assert np.array_equal(t.sample(0.3).p, make_trajectory(circle).sample(0.3).p)
+    o = ORIENTATIONS.build("constant", "o", OrientationContext(np.eye(3)))
+    assert np.array_equal(o.sample(1.0).R, make_orientation("constant", start_rotation=np.eye(3)).sample(1.0).R)

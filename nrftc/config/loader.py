@@ -34,7 +34,7 @@ from ..params import as_vector
 from ..robot import Robot, load_robot
 from ..scenario import Experiment
 from ..urdf_loader import ModelCache, load_models
-from .sections import MAX_NAME, ExperimentConfig, PlantSection, RobotSection, SimSection, StartSection
+from .sections import MAX_NAME, ExperimentConfig, PlantSettings, RobotSection, SimSection, StartSection
 from .start import has_continuous, joint_map, q_from_joint_map
 from .yaml_io import apply_overrides, load_yaml
 
@@ -263,11 +263,11 @@ def build_experiment(
 
 def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | None) -> Experiment:
     from ..controller import build_controller
-    from ..disturbances import make_disturbance
-    from ..human_forces import make_human_force
+    from ..disturbances import DISTURBANCES, DisturbanceContext
+    from ..human_forces import HUMAN_FORCES, HumanForceContext
     from ..model_error import apply_model_error
     from ..simulation import SimSettings
-    from ..trajectories import make_orientation, make_trajectory
+    from ..trajectories import ORIENTATIONS, TRAJECTORIES, OrientationContext, TrajectoryContext
 
     if isinstance(config, dict) and not config.get("name"):
         config = {**config, "name": Path(source).stem if source else "experiment"}
@@ -283,13 +283,9 @@ def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | No
         path="robot.model_error",
     )
 
-    plant_parts = None
-    engine = None
+    plant_parts, engine = None, None
     if cfg.plant is not None:  # the realistic plant; its payload goes onto the plant's model here
-        plant_parts = _plant_parts(cfg.plant, robot, plant_model, cfg)
-        engine = _engine(cfg.plant.engine, robot, plant_model, cfg)
-        if engine is not None:
-            plant_parts.specs["engine"] = {"type": engine.name, **engine.params}
+        plant_parts, engine = _plant(cfg.plant, robot, plant_model, cfg)
 
     if cfg.scene is not None and not getattr(engine, "contacts", False):
         raise ConfigError("scene", "objects", "needs an engine with contacts: plant.engine: mujoco")
@@ -308,16 +304,18 @@ def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | No
             tspec["orientation"],
             f"task {list(robot.task.axes)} has no rotational axis: remove the orientation",
         )
-    trajectory = make_trajectory(tspec, "trajectory", base_dir=str(base_dir))
+    trajectory = TRAJECTORIES.build(tspec, "trajectory", TrajectoryContext(str(base_dir)))
     orientation = None
     if robot.task.rotational:
         ospec = tspec.get("orientation", "constant") if isinstance(tspec, Mapping) else "constant"
-        orientation = make_orientation(ospec, "trajectory.orientation", start_rotation=robot.placement(q0).rotation)
+        rotation = robot.placement(q0).rotation
+        orientation = ORIENTATIONS.build(ospec, "trajectory.orientation", OrientationContext(rotation))
 
-    force_model = make_human_force(cfg.human_force.model, list(robot.task.axes), "human_force")
-    human = None if type(force_model).__name__ == "NoForce" else force_model
-    dist_model = make_disturbance(cfg.disturbance, robot.nv, "disturbance", seed=cfg.seed)
-    dist = None if type(dist_model).__name__ == "NoDisturbance" else dist_model
+    axes = tuple(robot.task.axes)
+    force_model = HUMAN_FORCES.build(cfg.human_force.model, "human_force", HumanForceContext(axes))
+    human = None if force_model.ideal else force_model  # a family's `none` entry: no force at all
+    dist_model = DISTURBANCES.build(cfg.disturbance, "disturbance", DisturbanceContext(robot.nv, cfg.seed))
+    dist = None if dist_model.ideal else dist_model
 
     names: list[str] = []
     out_specs: list[tuple[str, dict]] = []
@@ -367,44 +365,49 @@ def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | No
     )
 
 
-def _engine(spec: Any, robot: Robot, plant_model: pin.Model, cfg: ExperimentConfig) -> Any:
-    """The ``plant.engine`` plug-in (:data:`nrftc.engines.ENGINES`) built for the plant's model, or None: not given."""
+def _plant(spec: PlantSettings, robot: Robot, plant_model: pin.Model, cfg: ExperimentConfig) -> tuple[Any, Any]:
+    """``(parts, engine)``: the ``plant`` section's parts (:func:`nrftc.plant.make_plant_parts`) for the plant's
+    model, and its ``engine`` (:data:`nrftc.engines.ENGINES`; None: not given), each family's spec taken by its
+    key in the family table (:func:`~nrftc.config.families.plant_families`)."""
     from ..engines import ENGINES, EngineContext
-
-    if spec is None:
-        return None
-    cls, params = ENGINES.split(spec, "plant.engine")
-    context = EngineContext(
-        model=plant_model,
-        frame=robot.ee_frame,
-        m=robot.task.m,
-        dt=cfg.sim.dt,
-        control_dt=cfg.sim.control_dt or cfg.sim.dt,
-        integrator=cfg.sim.integrator,
-        robot=robot,
-        scene=cfg.scene,
-        extra={"nq": plant_model.nq, "nv": plant_model.nv, "seed": cfg.seed},
-    )
-    return cls(params, "plant.engine", context)
-
-
-def _plant_parts(spec: PlantSection, robot: Robot, plant_model: pin.Model, cfg: ExperimentConfig) -> Any:
-    """Build the ``plant`` section's parts (:func:`nrftc.plant.make_plant_parts`) for the plant's model."""
-    from ..plant import make_plant_parts
+    from ..plant import FAMILIES, PlantContext, make_plant_parts
 
     control_dt = cfg.sim.control_dt
-    context = {
-        "nv": plant_model.nv,
-        "nq": plant_model.nq,
-        "m": robot.task.m,
-        "axes": list(robot.task.axes),
-        "control_dt": control_dt,
-        "model": plant_model,
-        "frame": robot.ee_frame,
-        "seed": cfg.seed,
+    axes = tuple(robot.task.axes)
+    context = PlantContext(
+        plant_model.nv, plant_model.nq, robot.task.m, axes, control_dt, plant_model, robot.ee_frame, cfg.seed
+    )
+    _check_delays(spec, cfg)
+    mapping = {
+        "delay": {"sensing_delay": spec.delay.sensing_delay, "actuation_delay": spec.delay.actuation_delay},
+        "seed": spec.seed,
+        **{key: spec.part(key) for key in FAMILIES},
     }
+    parts = make_plant_parts(mapping, context, "plant")
+    engine = None
+    if (espec := spec.part("engine")) is not None:
+        econtext = EngineContext(
+            model=plant_model,
+            frame=robot.ee_frame,
+            m=robot.task.m,
+            dt=cfg.sim.dt,
+            control_dt=control_dt or cfg.sim.dt,
+            integrator=cfg.sim.integrator,
+            robot=robot,
+            scene=cfg.scene,
+            extra={"nq": plant_model.nq, "nv": plant_model.nv, "seed": cfg.seed},
+        )
+        engine = ENGINES.build(espec, "plant.engine", econtext)
+        parts.specs["engine"] = {"type": engine.name, **engine.params}
+    return parts, engine
+
+
+def _check_delays(spec: PlantSettings, cfg: ExperimentConfig) -> None:
+    """Refuse a delay not shorter than the run (the controller would never see, or the arm never get, anything)."""
+    control_dt = cfg.sim.control_dt
     periods = round(cfg.sim.T / control_dt)  # control periods in the run
-    force_delay = (spec.sensing or {}).get("force_delay") if isinstance(spec.sensing, Mapping) else None
+    sensing = spec.part("sensing")
+    force_delay = (sensing or {}).get("force_delay") if isinstance(sensing, Mapping) else None
     for key, d, what in (
         ("delay.sensing_delay", spec.delay.sensing_delay, "the controller would never see a measurement"),
         ("delay.actuation_delay", spec.delay.actuation_delay, "no command would ever reach the arm"),
@@ -417,16 +420,6 @@ def _plant_parts(spec: PlantSection, robot: Robot, plant_model: pin.Model, cfg: 
                 f"a delay of {d} control periods ({d * control_dt:g} s) is not shorter than the run (sim.T = "
                 f"{cfg.sim.T:g} s, {periods} periods of {control_dt:g} s): {what}; expected at most {periods - 1}",
             )
-    mapping = {
-        "sensing": spec.sensing,
-        "delay": {"sensing_delay": spec.delay.sensing_delay, "actuation_delay": spec.delay.actuation_delay},
-        "actuator": spec.actuator,
-        "friction": spec.friction,
-        "payload": spec.payload,
-        "push": spec.push,
-        "seed": spec.seed,
-    }
-    return make_plant_parts(mapping, context, "plant")
 
 
 def load_experiment(path: str | os.PathLike, overrides: Sequence[str] = ()) -> Experiment:

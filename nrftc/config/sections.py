@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, make_dataclass
 from typing import Any
 
 from ..exceptions import ConfigError, TaskError, as_config_error, key_path
 from ..params import as_float
 from ..task_dynamics import DAMPING, SIGMA_THRESHOLD, parse_task
+from .families import plant_families
 from .schema import Section, flag, integer, number, section, setting, text, vector
 
 # --------------------------------------------------------------------------- validators of single keys
@@ -304,27 +305,38 @@ class DelaySection(Section):
 
 
 @dataclass(frozen=True)
-class PlantSection(Section):
-    """``plant``: the realistic plant (:mod:`nrftc.plant`); every part off by default.
+class PlantSettings(Section):
+    """``plant``'s own settings: the delays and the seed. :data:`PlantSection` adds one key per plant family.
 
     The part specs (``{type, **params}``, or a mapping without ``type`` for the family's default
     type, or a name such as ``friction: urdf``) are validated by their families when the
     experiment is built; the resolved config writes every part's parameters.
     """
 
-    sensing: Any = setting(None, doc="sensor model: none | encoder {q_std, v_std, q_resolution, velocity, ...}")
     delay: DelaySection = setting(None, check=section(DelaySection), doc="sensing and actuation delays")
-    actuator: Any = setting(None, doc="actuator model: none | first_order {time_constant, rate_limit}")
-    friction: Any = setting(None, doc="joint friction: none | viscous_coulomb {viscous, coulomb, width} | urdf")
-    payload: Any = setting(None, doc="unmodelled payload: none | rigid_body {mass, com, inertia, frame}")
-    push: Any = setting(None, doc="external push: none | pulse {force, t_on, duration, frame}")
     seed: int | None = setting(None, check=integer(ge=0), doc="seed of every random part (null: the top-level seed)")
-    engine: Any = setting(
-        None, emit="if_set", doc="plant engine (nrftc.engines): pinocchio (default) | {type: name, **params}"
-    )
+
+    def part(self, key: str) -> Any:
+        """The spec of the plant family ``key`` (``sensing``, ``engine``, ...) as given (None: not given)."""
+        return getattr(self, key)
 
 
-def _plant(value: Any, path: str) -> PlantSection:
+def _plant_section() -> type[PlantSettings]:
+    """``plant``: :class:`PlantSettings` and a key per ``plant.*`` family of :data:`~nrftc.config.families.FAMILIES`."""
+    keys = [
+        (f.plant_key, Any, setting(None, doc=f.doc, emit=f.emit)) for f in plant_families() if f.plant_key is not None
+    ]
+    cls = make_dataclass("PlantSection", keys, bases=(PlantSettings,), frozen=True)
+    cls.__module__ = __name__
+    cls.__doc__ = "``plant``: the realistic plant (:mod:`nrftc.plant`) and its engine; every part off by default."
+    return cls
+
+
+PlantSection: type[PlantSettings] = _plant_section()
+"""The ``plant`` section: ``delay``, ``seed``, then a key per plant family (from the family table, in its order)."""
+
+
+def _plant(value: Any, path: str) -> PlantSettings:
     return PlantSection.parse(value, path)
 
 
@@ -382,6 +394,7 @@ __all__ = [
     "ModelErrorSection",
     "OutputSection",
     "PlantSection",
+    "PlantSettings",
     "RobotSection",
     "SimSection",
     "StartSection",

@@ -12,7 +12,7 @@ from typing import Any
 
 from ..params import REQUIRED
 from ..registry import Registry
-from .base import Disturbance
+from .base import Disturbance, DisturbanceContext
 from .noise import NoiseDisturbance
 from .none import NoDisturbance
 from .paper import PaperDisturbance
@@ -49,6 +49,8 @@ def register_disturbance(name: str, cls: type[Disturbance], replace: bool = Fals
 def make_disturbance(spec: Mapping[str, Any] | str, nv: int, path: str = "disturbance", seed: int = 0) -> Disturbance:
     """Build a disturbance model from ``{"type": name, **params}`` (or just ``name``).
 
+    The same as ``DISTURBANCES.build(spec, path, DisturbanceContext(nv, seed))``.
+
     Args:
         spec: the spec; ``type`` is one of :data:`DISTURBANCES`.
         nv: number of joint velocities (length of tau_d).
@@ -59,14 +61,14 @@ def make_disturbance(spec: Mapping[str, Any] | str, nv: int, path: str = "distur
         UnknownName: unknown ``type`` (the message lists the known names).
         ConfigError: any bad parameter, named by its key path.
     """
-    cls, params = DISTURBANCES.split(spec, path)
-    return cls.from_spec(params, path, nv=nv, seed=seed)
+    return DISTURBANCES.build(spec, path, DisturbanceContext(nv, seed))
 
 
 __all__ = [
     "DISTURBANCES",
     "REQUIRED",
     "Disturbance",
+    "DisturbanceContext",
     "NoDisturbance",
     "NoiseDisturbance",
     "PaperDisturbance",

@@ -9,12 +9,26 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..params import as_int
-from ..plugin import Plugin
+from ..plugin import Context, Plugin
+
+
+@dataclass(frozen=True)
+class DisturbanceContext(Context):
+    """The build context of a disturbance model.
+
+    Attributes:
+        nv: the number of joint velocities (the length of tau_d).
+        seed: the run's seed (random models use it unless their spec sets ``seed``).
+    """
+
+    nv: int
+    seed: int = 0
 
 
 def check_nv(nv: Any, path: str = "nv") -> int:
@@ -67,6 +81,11 @@ class Disturbance(Plugin, ABC):
         return None
 
     @classmethod
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> Disturbance:
+        """Construct from the parameters and a :class:`DisturbanceContext` (``nv``, the run's ``seed``)."""
+        return cls(nv=context["nv"], path=path, run_seed=context.get("seed", 0), **(params or {}))
+
+    @classmethod
     def from_spec(cls, params: Mapping[str, Any], path: str, *, nv: int, seed: int = 0) -> Disturbance:
-        """Construct from the spec's parameters (without ``type``) for ``nv`` joints and the run's ``seed``."""
-        return cls(nv=nv, path=path, run_seed=seed, **params)
+        """:meth:`build` under its earlier name and arguments (``nv`` joints, the run's ``seed``)."""
+        return cls.build(params, path, DisturbanceContext(nv, seed))

@@ -17,6 +17,8 @@ class NoDisturbance(Disturbance):
         nv: number of joint velocities.
     """
 
+    ideal = True
+
     def setup(self, path: str, context: Mapping[str, Any]) -> None:
         """Validate the parameters (key paths under ``path``) and precompute."""
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,11 @@ class ForceCompensation(Plugin, ABC):
     def __init__(self, m: int, path: str = "params", **params: Any):
         self.m = int(m)
         self._configure(params, path, {"m": self.m})
+
+    @classmethod
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> ForceCompensation:
+        """Construct from the parameters and a :class:`~nrftc.plugin.ControlContext` (``m``)."""
+        return cls(int(context["m"]), path, **(params or {}))
 
     @property
     def kind(self) -> str:

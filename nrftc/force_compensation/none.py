@@ -11,6 +11,7 @@ class NoCompensation(ForceCompensation):
     """``Ff = 0``."""
 
     name = "none"
+    ideal = True
 
     def affine(self) -> tuple[np.ndarray, np.ndarray]:
         """``(a, b)`` with ``Ff = a + b f_ext``: (0, 0)."""

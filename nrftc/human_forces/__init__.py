@@ -16,7 +16,7 @@ from typing import Any
 
 from ..params import REQUIRED
 from ..registry import Registry
-from .base import AXES, HumanForce, check_axes
+from .base import AXES, HumanForce, HumanForceContext
 from .constant import ConstantForce
 from .none import NoForce
 from .sinusoid import SinusoidForce
@@ -55,6 +55,8 @@ def register_human_force(name: str, cls: type[HumanForce], replace: bool = False
 def make_human_force(spec: Mapping[str, Any] | str, axes: Sequence[str], path: str = "human_force") -> HumanForce:
     """Build a human-force model from ``{"type": name, **params}`` (or just ``name``).
 
+    The same as ``HUMAN_FORCES.build(spec, path, HumanForceContext(axes))``.
+
     Args:
         spec: the spec; ``type`` is one of :data:`HUMAN_FORCES`.
         axes: the task axis names, e.g. ``["x", "y"]`` (m = len(axes) entries per vector
@@ -65,8 +67,7 @@ def make_human_force(spec: Mapping[str, Any] | str, axes: Sequence[str], path: s
         UnknownName: unknown ``type`` (the message lists the known names).
         ConfigError: any bad parameter, named by its key path.
     """
-    cls, params = HUMAN_FORCES.split(spec, path)
-    return cls.from_spec(params, path, axes=check_axes(axes))
+    return HUMAN_FORCES.build(spec, path, HumanForceContext(axes))
 
 
 __all__ = [
@@ -75,6 +76,7 @@ __all__ = [
     "REQUIRED",
     "ConstantForce",
     "HumanForce",
+    "HumanForceContext",
     "NoForce",
     "SinusoidForce",
     "SpringDamperForce",

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
 from ..exceptions import ConfigError
-from ..plugin import Plugin
+from ..plugin import Context, Plugin
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 """Task axis names (same as :mod:`nrftc.task_dynamics`): translations, then rotations."""
@@ -41,6 +42,17 @@ def check_axes(axes: Sequence[str], path: str = "task") -> tuple[str, ...]:
     if not out or any(a not in AXES for a in out) or len(set(out)) != len(out):
         raise ConfigError(path, list(out), f"expected distinct task axis names from: {', '.join(AXES)}")
     return out
+
+
+@dataclass(frozen=True)
+class HumanForceContext(Context):
+    """The build context of a human-force model.
+
+    Attributes:
+        axes: the task axis names (m of them; f has shape (m,)); checked by the model's constructor.
+    """
+
+    axes: Sequence[str]
 
 
 class HumanForce(Plugin, ABC):
@@ -90,6 +102,11 @@ class HumanForce(Plugin, ABC):
         return True
 
     @classmethod
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> HumanForce:
+        """Construct from the parameters and a :class:`HumanForceContext` (the task ``axes``)."""
+        return cls(axes=context["axes"], path=path, **(params or {}))
+
+    @classmethod
     def from_spec(cls, params: Mapping[str, Any], path: str, *, axes: Sequence[str]) -> HumanForce:
-        """Construct from the spec's parameters (without ``type``) for the task ``axes``."""
-        return cls(axes=axes, path=path, **params)
+        """:meth:`build` under its earlier name and arguments (the task ``axes``)."""
+        return cls.build(params, path, HumanForceContext(axes))

@@ -17,6 +17,8 @@ class NoForce(HumanForce):
         axes: task axis names (m of them).
     """
 
+    ideal = True
+
     def setup(self, path: str, context: Mapping[str, Any]) -> None:
         """Validate the parameters (key paths under ``path``) and precompute."""
         self._m = len(self.axes)

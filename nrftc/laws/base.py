@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..exceptions import ConfigError, key_path, suggestion
-from ..plugin import Plugin
+from ..plugin import ControlContext, Plugin
 from ..registry import Registry
 
 
@@ -76,12 +76,20 @@ class ControlLaw(Plugin, ABC):
         given = dict(params or {})
         accepted = type(self).parameter_defaults(names)
         refuse_unknown(given, accepted, path, self.name)
-        context = {"m": self.m, "dt": self.dt}
+        context = ControlContext(self.m, self.dt)
         for key, name in names.items():
             pcls = self.parts[key].family[name]
             setattr(self, key, pcls.build({k: v for k, v in given.items() if k in pcls.defaults}, path, context))
         self.part_names = names
         self._configure({k: v for k, v in given.items() if k in self.defaults}, path, context)
+
+    @classmethod
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> ControlLaw:
+        """Construct from flat parameters (the law's, its parts', and each part's name under its key, e.g.
+        ``surface: nfts``) and a :class:`~nrftc.plugin.ControlContext` (``m``, ``dt`` [s])."""
+        given = dict(params or {})
+        parts = {key: given.pop(key) for key in list(given) if key in cls.parts}
+        return cls(int(context["m"]), float(context["dt"]), given, path, **parts)
 
     def param_units(self) -> dict[str, str]:
         """Each parameter's declared unit (the law's and its parts'), name -> unit ("" if dimensionless)."""

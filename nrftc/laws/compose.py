@@ -8,6 +8,7 @@ from typing import Any
 from .._io import to_builtin
 from ..exceptions import ConfigError
 from ..force_compensation import FORCE_COMPENSATIONS, ForceCompensation
+from ..plugin import ControlContext
 from . import LAWS, ControlLaw
 from .base import refuse_unknown
 
@@ -46,8 +47,9 @@ def compose_law(
         raise ConfigError(ppath, params, "expected a mapping of parameter: value")
     valid = {**accepted, **fc_cls.defaults}
     refuse_unknown(params, valid, ppath, law_name)
-    law = cls(m, dt, {k: v for k, v in params.items() if k in accepted}, ppath, **parts)
-    fc = fc_cls(m, ppath, **{k: v for k, v in params.items() if k in fc_cls.defaults})
+    context = ControlContext(m, dt)
+    law = cls.build({**{k: v for k, v in params.items() if k in accepted}, **parts}, ppath, context)
+    fc = fc_cls.build({k: v for k, v in params.items() if k in fc_cls.defaults}, ppath, context)
     resolved: dict[str, Any] = {
         "law": law_name,
         "force_compensation": fc_kind,

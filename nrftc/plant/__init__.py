@@ -23,7 +23,7 @@ off does exactly the arithmetic of the ideal plant.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -31,7 +31,7 @@ import numpy as np
 from ..exceptions import ConfigError
 from ..registry import Registry
 from .actuator import ActuationChain, Actuator, FirstOrderActuator, IdealActuator
-from .base import PlantPart, stream
+from .base import PlantContext, PlantPart, stream
 from .delay import DelayLine
 from .friction import Friction, NoFriction, UrdfFriction, ViscousCoulomb
 from .payload import NoPayload, Payload, RigidBodyPayload
@@ -106,8 +106,7 @@ def make_part(key: str, spec: Any, path: str, context: Mapping[str, Any]) -> Pla
         return None
     if isinstance(spec, Mapping) and "type" not in spec:
         spec = {"type": default, **spec}
-    cls, params = registry.split(spec, path)
-    part = cls(params, path, context)
+    part = registry.build(spec, path, context)
     return None if part.ideal else part
 
 
@@ -204,10 +203,10 @@ def make_plant_parts(
     from ..exceptions import check_keys
     from ..params import as_int
 
-    given = check_keys(spec or {}, ("sensing", "delay", "actuator", "friction", "payload", "push", "seed"), path)
+    given = check_keys(spec or {}, (*FAMILIES, "delay", "seed"), path)
     seed = given.get("seed")
     seed = int(context.get("seed", 0)) if seed is None else as_int(seed, f"{path}.seed", ge=0)
-    ctx = {**context, "seed": seed}
+    ctx = replace(context, seed=seed) if isinstance(context, PlantContext) else {**context, "seed": seed}
     delay = check_keys(given.get("delay") or {}, ("sensing_delay", "actuation_delay"), f"{path}.delay")
     ds = as_int(delay.get("sensing_delay", 0), f"{path}.delay.sensing_delay", ge=0)
     da = as_int(delay.get("actuation_delay", 0), f"{path}.delay.actuation_delay", ge=0)
@@ -256,6 +255,7 @@ __all__ = [
     "NoPayload",
     "NoPush",
     "Payload",
+    "PlantContext",
     "PlantPart",
     "PlantParts",
     "Push",

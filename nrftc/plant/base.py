@@ -19,13 +19,14 @@ config) sees the same noise.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import ConfigError, suggestion
-from ..plugin import Plugin
+from ..plugin import Context, Plugin
 
 SALT = 0x706C616E74  # "plant": keeps these streams apart from other users of the same seed
 
@@ -63,6 +64,26 @@ class NormalBlocks:
         return row
 
 
+@dataclass(frozen=True)
+class PlantContext(Context):
+    """The build context of a plant part (see the module docstring); a part reads it as a mapping.
+
+    Attributes:
+        nv, nq: the plant's velocity and configuration sizes; m: the task dimension; axes: the task axes.
+        control_dt: the control period [s]; model: the plant's ``pin.Model``; frame: the end-effector frame.
+        seed: the seed of every random part (an int >= 0).
+    """
+
+    nv: int
+    nq: int
+    m: int
+    axes: tuple[str, ...] = ()
+    control_dt: float = 0.0
+    model: Any = None
+    frame: str | None = None
+    seed: int = 0
+
+
 class PlantPart(Plugin):
     """Base of every plant part: parameters resolved against ``PARAMS`` with the build ``context``.
 
@@ -75,7 +96,6 @@ class PlantPart(Plugin):
     """
 
     param_attributes = True
-    ideal: ClassVar[bool] = False
 
     def __init__(
         self, params: Mapping[str, Any] | None = None, path: str = "plant", context: Mapping[str, Any] | None = None
@@ -114,6 +134,7 @@ __all__ = [
     "PART_SENSING",
     "SALT",
     "NormalBlocks",
+    "PlantContext",
     "PlantPart",
     "frame_in_context",
     "stream",

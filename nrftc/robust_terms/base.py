@@ -55,9 +55,9 @@ class RobustTerm(Plugin, ABC):
         raise NotImplementedError(f"{type(self).__name__} sets AXIS but not axis_constants")
 
     @classmethod
-    def build(cls, params: Mapping[str, Any], path: str, context: Mapping[str, Any]) -> RobustTerm:
-        """Construct from a parameter dict and the build context (``m``, ``dt``); used by composite laws."""
-        return cls(int(context["m"]), float(context["dt"]), path, **params)
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> RobustTerm:
+        """Construct from the parameters and a :class:`~nrftc.plugin.ControlContext` (``m``, ``dt`` [s])."""
+        return cls(int(context["m"]), float(context["dt"]), path, **(params or {}))
 
     @abstractmethod
     def compute(self, s: np.ndarray, g: np.ndarray | None) -> np.ndarray:

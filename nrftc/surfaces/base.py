@@ -58,9 +58,9 @@ class SlidingSurface(Plugin, ABC):
         return ValueError(f"{self.name} surface: fault {code:g} on axis {i}")
 
     @classmethod
-    def build(cls, params: Mapping[str, Any], path: str, context: Mapping[str, Any]) -> SlidingSurface:
-        """Construct from a parameter dict and the build context (``m``); used by composite laws."""
-        return cls(int(context["m"]), path, **params)
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> SlidingSurface:
+        """Construct from the parameters and a :class:`~nrftc.plugin.ControlContext` (``m``; a mapping works too)."""
+        return cls(int(context["m"]), path, **(params or {}))
 
     @abstractmethod
     def evaluate(self, e: np.ndarray, edot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ from typing import Any
 
 from ..params import REQUIRED
 from ..registry import Registry
-from .base import Trajectory, TrajectorySample
+from .base import ORIENTATION_KEY, Trajectory, TrajectoryContext, TrajectorySample
 from .circle import Circle
 from .csv_file import CsvTrajectory
 from .figure_eight import FigureEight
@@ -29,6 +29,7 @@ from .orientations import (
     ORIENTATIONS,
     ConstantOrientation,
     Orientation,
+    OrientationContext,
     OrientationSample,
     Slerp,
     make_orientation,
@@ -49,9 +50,6 @@ TRAJECTORIES: Registry[Trajectory] = Registry(
     },
 )
 """Every position trajectory known by name."""
-
-ORIENTATION_KEY = "orientation"
-"""Key of a trajectory spec that holds the orientation spec (pose tasks); see :func:`make_trajectory`."""
 
 
 def register_trajectory(name: str, cls: type[Trajectory], replace: bool = False) -> None:
@@ -86,13 +84,12 @@ def make_trajectory(spec: Mapping[str, Any] | str, path: str = "trajectory", **c
         UnknownName: unknown ``type`` (the message lists the known names).
         ConfigError: any bad parameter, named by its key path.
     """
-    cls, params = TRAJECTORIES.split(spec, path)
-    params.pop(ORIENTATION_KEY, None)
-    return cls.from_spec(params, path, **context)
+    return TRAJECTORIES.build(spec, path, TrajectoryContext(**context))
 
 
 __all__ = [
     "ORIENTATIONS",
+    "ORIENTATION_KEY",
     "REQUIRED",
     "TRAJECTORIES",
     "Circle",
@@ -102,9 +99,11 @@ __all__ = [
     "Line",
     "MinJerk",
     "Orientation",
+    "OrientationContext",
     "OrientationSample",
     "Slerp",
     "Trajectory",
+    "TrajectoryContext",
     "TrajectorySample",
     "Waypoints",
     "make_orientation",

@@ -4,11 +4,27 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..plugin import Plugin
+from ..plugin import Context, Plugin
+
+ORIENTATION_KEY = "orientation"
+"""Key of a trajectory spec that holds the orientation spec (pose tasks); :meth:`Trajectory.build` leaves it out."""
+
+
+@dataclass(frozen=True)
+class TrajectoryContext(Context):
+    """The build context of a position trajectory.
+
+    Attributes:
+        base_dir: the folder relative file paths (``csv``) are relative to, normally the config's
+            (None: the current directory).
+    """
+
+    base_dir: str | None = None
 
 
 class TrajectorySample(NamedTuple):
@@ -76,6 +92,16 @@ class Trajectory(Plugin, ABC):
         return TrajectorySample(*(np.array([np.asarray(r[i], dtype=float) for r in rows]) for i in range(3)))
 
     @classmethod
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> Trajectory:
+        """Construct from the parameters and a :class:`TrajectoryContext` (``base_dir``).
+
+        An ``orientation`` key is not read here: it is the orientation spec of a pose task
+        (:data:`~nrftc.trajectories.ORIENTATIONS`, built by the config loader).
+        """
+        given = {k: v for k, v in (params or {}).items() if k != ORIENTATION_KEY}
+        return cls(path, base_dir=context.get("base_dir"), **given)
+
+    @classmethod
     def from_spec(cls, params: Mapping[str, Any], path: str, **context: Any) -> Trajectory:
-        """Construct from the spec's parameters (without ``type``) and the build context (``base_dir``)."""
-        return cls(path, **context, **params)
+        """:meth:`build` under its earlier name and arguments (``base_dir=``)."""
+        return cls.build(params, path, TrajectoryContext(**context))

@@ -337,15 +337,16 @@ def _scenarios(value: Any, source: str) -> list[Scenario]:
                     )
                 out.append(Scenario(n, tuple(cases[n].override_strings())))
         elif isinstance(item, Mapping) and "key" in item:
-            from ..sweep.spec import AXIS_KEYS
+            from ..sweep.spec import DISCRETE_FORMS
 
+            scenario_keys = ("key", "name", *DISCRETE_FORMS)
             for k in item:
-                if k not in AXIS_KEYS[:6]:
+                if k not in scenario_keys:
                     raise _err(
                         f"{p}.{k}",
                         item[k],
-                        f"unknown key{suggestion(str(k), list(AXIS_KEYS[:6]))}; an axis "
-                        "takes key and one of values, linspace, logspace, range",
+                        f"unknown key{suggestion(str(k), list(scenario_keys))}; an axis "
+                        f"takes key and one of {', '.join(DISCRETE_FORMS)}",
                         source,
                     )
             key = item["key"]

@@ -14,7 +14,7 @@ import numpy as np
 
 from ...params import REQUIRED
 from ...registry import Registry
-from .base import Orientation, OrientationSample
+from .base import Orientation, OrientationContext, OrientationSample
 from .constant import ConstantOrientation
 from .slerp import Slerp
 
@@ -61,8 +61,7 @@ def make_orientation(
         UnknownName: unknown ``type`` (the message lists the known names).
         ConfigError: any bad parameter, named by its key path.
     """
-    cls, params = ORIENTATIONS.split(spec, path)
-    return cls.from_spec(params, path, start_rotation=start_rotation)
+    return ORIENTATIONS.build(spec, path, OrientationContext(start_rotation))
 
 
 __all__ = [
@@ -70,6 +69,7 @@ __all__ = [
     "REQUIRED",
     "ConstantOrientation",
     "Orientation",
+    "OrientationContext",
     "OrientationSample",
     "Slerp",
     "make_orientation",

@@ -4,11 +4,24 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from ...plugin import Plugin
+from ...plugin import Context, Plugin
+
+
+@dataclass(frozen=True)
+class OrientationContext(Context):
+    """The build context of an orientation profile.
+
+    Attributes:
+        start_rotation: the end effector's rotation (3, 3) in the start state (``constant`` without a
+            rotation and ``slerp`` without ``start`` use it), or None.
+    """
+
+    start_rotation: Any = None
 
 
 class OrientationSample(NamedTuple):
@@ -75,6 +88,11 @@ class Orientation(Plugin, ABC):
         return OrientationSample(*(np.array([np.asarray(r[i], dtype=float) for r in rows]) for i in range(3)))
 
     @classmethod
+    def build(cls, params: Mapping[str, Any] | None, path: str, context: Mapping[str, Any]) -> Orientation:
+        """Construct from the parameters and an :class:`OrientationContext` (``start_rotation``)."""
+        return cls(path, start_rotation=context.get("start_rotation"), **(params or {}))
+
+    @classmethod
     def from_spec(cls, params: Mapping[str, Any], path: str, **context: Any) -> Orientation:
-        """Construct from the spec's parameters (without ``type``) and the context (``start_rotation``)."""
-        return cls(path, **context, **params)
+        """:meth:`build` under its earlier name and arguments (``start_rotation=``)."""
+        return cls.build(params, path, OrientationContext(**context))
