@@ -104,7 +104,6 @@ MODULE_WRITES = {
 #: functions over MAX_FUNCTION_LINES lines that are allowed for now, with the reason
 LONG_FUNCTIONS = {
     "nrftc.simulation.simulate": "being split on branch seam (103 lines after its first step)",
-    "nrftc.sweep.spec.parse_sweep": "the hand-rolled sweep-file parser, to be replaced by config.schema sections",
 }
 #: packages whose import cycle is allowed for now, with the reason
 CYCLES = {"nrftc.kernels": "the kernels' numba helpers, being moved into a module of their own on branch step"}

@@ -41,7 +41,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..config.schema import Section, setting
 from ..exceptions import ConfigError, NrftcError, suggestion
+from .forms import (
+    AXIS_KEYS,
+    SweepError,
+    _axis_values,
+    _err,
+    _int,
+    _num,
+)
 from .units import AXIS_UNITS, COUNT_METRICS, FRACTION_METRICS, METRIC_LABELS, METRIC_UNITS, geometric, metric_unit
 
 SWEEP_KEYS = (
@@ -84,10 +93,6 @@ SCALAR_METRICS = (
     "position_error_max_after",
     "max_abs_tau",
 )
-
-
-class SweepError(ConfigError):
-    """A bad value in a sweep file (key path, value and what is valid, in one line)."""
 
 
 class SweepPointError(SweepError):
@@ -196,132 +201,6 @@ class SweepSpec:
         return self.n_combinations * self.repeats
 
 
-def _err(path: str, value: Any, expected: str, source: str) -> SweepError:
-    return SweepError(path, value, expected, source)
-
-
-def _int(value: Any, path: str, source: str, ge: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < ge:
-        raise _err(path, value, f"expected an integer >= {ge}", source)
-    return int(value)
-
-
-def _num(value: Any, path: str, source: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise _err(path, value, "expected a finite number", source)
-    return float(value)
-
-
-def _scalar(value: Any, path: str, source: str) -> Any:
-    """A value an axis may take: a finite number, a string, a bool, or a list/mapping of them."""
-    if isinstance(value, float) and not math.isfinite(value):
-        raise _err(path, value, "axis values must be finite", source)
-    if value is None:
-        raise _err(path, value, "axis values must not be null", source)
-    return value
-
-
-def _form_values(val: Any, p: str, source: str) -> tuple[tuple[Any, ...], float, float, bool]:
-    if not isinstance(val, list) or not val:
-        raise _err(p, val, "expected a non-empty list of values", source)
-    return tuple(_scalar(v, f"{p}[{i}]", source) for i, v in enumerate(val)), 0.0, 0.0, False
-
-
-def _form_range(val: Any, p: str, source: str) -> tuple[tuple[Any, ...], float, float, bool]:
-    if not isinstance(val, list) or len(val) != 3:
-        raise _err(p, val, "expected [start, stop, step]", source)
-    a, b, step = (_num(v, p, source) for v in val)
-    if step == 0 or (b - a) / step <= 0:
-        raise _err(p, val, "the range is empty (stop is excluded; step must point from start to stop)", source)
-    n = math.ceil((b - a) / step - 1e-12)
-    ints = all(isinstance(v, int) and not isinstance(v, bool) for v in val)
-    out = [int(val[0]) + k * int(val[2]) for k in range(n)] if ints else [a + k * step for k in range(n)]
-    return tuple(out), 0.0, 0.0, False
-
-
-def _spaced(log: bool) -> Callable[[Any, str, str], tuple[tuple[Any, ...], float, float, bool]]:
-    """``linspace`` (``log`` false) or ``logspace``: ``[start, stop, count]`` evenly spaced (in log10)."""
-
-    def parse(val: Any, p: str, source: str) -> tuple[tuple[Any, ...], float, float, bool]:
-        import numpy as np
-
-        if not isinstance(val, list) or len(val) != 3:
-            raise _err(p, val, "expected [start, stop, count]", source)
-        a, b = _num(val[0], p, source), _num(val[1], p, source)
-        grid = np.linspace(a, b, _int(val[2], p + "[2]", source, ge=1))
-        return tuple(float(v) for v in (10.0**grid if log else grid)), 0.0, 0.0, False
-
-    return parse
-
-
-def _bounds(log: bool) -> Callable[[Any, str, str], tuple[tuple[Any, ...], float, float, bool]]:
-    """``uniform`` (``log`` false) or ``loguniform``: ``[low, high]``, sampled by mode random or latin."""
-
-    def parse(val: Any, p: str, source: str) -> tuple[tuple[Any, ...], float, float, bool]:
-        if not isinstance(val, list) or len(val) != 2:
-            raise _err(p, val, "expected [low, high]", source)
-        lo, hi = (_num(v, p, source) for v in val)
-        if not hi > lo:
-            raise _err(p, val, "expected low < high", source)
-        if log and lo <= 0:
-            raise _err(p, val, "loguniform bounds must be > 0", source)
-        return (), lo, hi, log
-
-    return parse
-
-
-@dataclass(frozen=True)
-class AxisForm:
-    """One way to give an axis's values (a key of an axis mapping).
-
-    Attributes:
-        parse: ``parse(value, path, source) -> (values, low, high, log)``: a discrete form returns its
-            values (and 0, 0, False), a continuous one ``()`` and its bounds and whether they are sampled in log.
-        continuous: true for a form sampled by mode random or latin (no values of its own).
-    """
-
-    parse: Callable[[Any, str, str], tuple[tuple[Any, ...], float, float, bool]]
-    continuous: bool = False
-
-
-#: every form of an axis's values, in the order messages list them (a new form is one entry here)
-AXIS_FORMS: dict[str, AxisForm] = {
-    "values": AxisForm(_form_values),
-    "linspace": AxisForm(_spaced(log=False)),
-    "logspace": AxisForm(_spaced(log=True)),
-    "range": AxisForm(_form_range),
-    "uniform": AxisForm(_bounds(log=False), continuous=True),
-    "loguniform": AxisForm(_bounds(log=True), continuous=True),
-}
-DISCRETE_FORMS = tuple(k for k, f in AXIS_FORMS.items() if not f.continuous)
-CONTINUOUS_FORMS = tuple(k for k, f in AXIS_FORMS.items() if f.continuous)
-#: the keys of an axis mapping
-AXIS_KEYS = ("key", "name", *AXIS_FORMS, "unit")
-
-
-def _axis_values(spec: dict, path: str, source: str, mode: str) -> tuple[tuple[Any, ...], float, float, bool]:
-    forms = [k for k in AXIS_FORMS if k in spec]
-    if not forms:
-        raise _err(
-            path,
-            {k: v for k, v in spec.items() if k != "key"} or None,
-            f"an axis needs its values: one of {', '.join(DISCRETE_FORMS)} (or {', '.join(CONTINUOUS_FORMS)} "
-            "with mode random/latin)",
-            source,
-        )
-    if len(forms) > 1:
-        raise _err(f"{path}.{forms[1]}", spec[forms[1]], f"give one of {', '.join(forms)}, not several", source)
-    form = forms[0]
-    if AXIS_FORMS[form].continuous and mode == "grid":
-        raise _err(
-            f"{path}.{form}",
-            spec[form],
-            "a continuous axis needs mode random or latin; for a grid use linspace/logspace",
-            source,
-        )
-    return AXIS_FORMS[form].parse(spec[form], f"{path}.{form}", source)
-
-
 def format_override(key: str, value: Any) -> str:
     """``key=value`` with the value written so that the YAML resolver reads it back exactly (floats by repr)."""
     return f"{key}={json.dumps(value)}"
@@ -402,6 +281,81 @@ def success_warnings(spec: SweepSpec, prep: Any) -> list[str]:
     return out
 
 
+def _sweep_name(value: Any, path: str) -> Any:
+    if value and (not isinstance(value, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", value)):
+        raise ConfigError(path, value, "letters, digits, '_', '.', '-' only (it names the output folder)")
+    return value
+
+
+def _base_file(value: Any, path: str) -> str:
+    if not isinstance(value, str) or not value:
+        raise ConfigError(path, value, "expected a config file path, relative to the sweep file")
+    return value
+
+
+def _inline(value: Any, path: str) -> dict:
+    if not isinstance(value, Mapping):
+        raise ConfigError(path, value, "expected an inline experiment config (a mapping)")
+    return dict(value)
+
+
+def _names(value: Any, path: str) -> list[str]:
+    if not isinstance(value, list) or not value or not all(isinstance(c, str) for c in value):
+        raise ConfigError(path, value, "expected a non-empty list of controller names")
+    return list(value)
+
+
+def _axis_list(value: Any, path: str) -> list:
+    if not isinstance(value, list):
+        raise ConfigError(path, value, "expected a list of {key: ..., values: ...}")
+    return value
+
+
+def _mode(value: Any, path: str) -> str:
+    if value not in MODES:
+        raise ConfigError(path, value, f"expected one of {', '.join(MODES)}{suggestion(str(value), list(MODES))}")
+    return str(value)
+
+
+def _at_least(ge: int) -> Callable[[Any, str], int]:
+    return lambda value, path: _int(value, path, "", ge)
+
+
+@dataclass(frozen=True)
+class SweepFile(Section):
+    """A sweep file's keys (see the module docstring), each checked by the schema machinery of experiment configs
+    (:class:`~nrftc.config.schema.Section`); :func:`parse_sweep` then reads ``base`` and expands the axes."""
+
+    name: Any = setting(None, check=_sweep_name, doc="names the output folder (default: the sweep file's name)")
+    description: Any = setting(None, doc="free text for the report")
+    base: Any = setting(None, check=_base_file, doc="the base experiment config, relative to the sweep file")
+    config: Any = setting(None, check=_inline, doc="an inline base config (instead of base)")
+    set: Any = setting(None, check=lambda v, p: _parse_set(v, ""), doc="overrides of the base: {key.path: value}")
+    controllers: Any = setting(None, check=_names, doc="the controllers to run (default: all)")
+    axes: Any = setting(None, check=_axis_list, doc="the axes: {key, values | linspace | ... , name, unit}")
+    mode: Any = setting("grid", check=_mode, doc="grid, random or latin")
+    samples: Any = setting(None, check=_at_least(1), doc="axis combinations drawn by mode random or latin")
+    repeats: Any = setting(1, check=_at_least(1), doc="runs of each combination (each its own seed)")
+    seed: Any = setting(0, check=_at_least(0), doc="seeds the points and the sampling")
+    success: Any = setting(None, check=lambda v, p: _parse_success(v, ""), doc="thresholds: {metric: bound}")
+
+    @classmethod
+    def finish(cls, values: dict[str, Any], path: str, given: Mapping[str, Any]) -> dict[str, Any]:
+        """Exactly one of base and config; samples with mode random or latin only; those modes need an axis."""
+        mode, samples = values["mode"], values["samples"]
+        if ("base" in given) == ("config" in given):
+            raise ConfigError(
+                "base", given.get("base"), "give exactly one of base: (a config file) or config: (inline)"
+            )
+        if mode == "grid" and samples is not None:
+            raise ConfigError("samples", samples, "samples goes with mode random or latin (a grid takes every value)")
+        if mode != "grid" and samples is None:
+            raise ConfigError("samples", None, f"mode {mode} needs samples: (the number of axis combinations)")
+        if mode != "grid" and not values["axes"]:
+            raise ConfigError("axes", values["axes"] or [], f"mode {mode} needs at least one axis")
+        return values
+
+
 def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | None = None) -> SweepSpec:
     """Validate a parsed sweep file (nothing is built: see :func:`nrftc.sweep.points.expand`).
 
@@ -420,52 +374,39 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
 
     if not isinstance(data, Mapping):
         raise _err("<top>", data, "a sweep file is a mapping (name, base, axes, ...)", source)
-    for key in data:
-        if key not in SWEEP_KEYS:
-            raise _err(
-                str(key),
-                data[key],
-                f"unknown key{suggestion(str(key), list(SWEEP_KEYS))}; valid: {', '.join(SWEEP_KEYS)}",
-                source,
-            )
+    try:
+        f = SweepFile.parse(dict(data), "")
+    except ConfigError as err:
+        raise _err(err.path, err.value, err.expected, source) from err
     here = Path(source).resolve().parent if source else Path(base_dir or Path.cwd()).resolve()
-    name = data.get("name") or (Path(source).stem if source else "sweep")
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise _err("name", name, "letters, digits, '_', '.', '-' only (it names the output folder)", source)
-    if ("base" in data) == ("config" in data):
-        raise _err("base", data.get("base"), "give exactly one of base: (a config file) or config: (inline)", source)
-    if "base" in data:
-        b = data["base"]
-        if not isinstance(b, str) or not b:
-            raise _err("base", b, "expected a config file path, relative to the sweep file", source)
-        bpath = (here / b).expanduser().resolve()
+    if f.base is not None:
+        bpath = (here / f.base).expanduser().resolve()
         if not bpath.is_file():
-            raise _err("base", b, f"no such config file ({bpath})", source)
-        base_cfg = load_yaml(bpath)
-        base_source, bdir = str(bpath), bpath.resolve().parent
+            raise _err("base", f.base, f"no such config file ({bpath})", source)
+        base_cfg, base_source, bdir = load_yaml(bpath), str(bpath), bpath.resolve().parent
     else:
-        if not isinstance(data["config"], Mapping):
-            raise _err("config", data["config"], "expected an inline experiment config (a mapping)", source)
-        base_cfg, base_source, bdir = dict(data["config"]), source, here
-    mode = data.get("mode", "grid")
-    if mode not in MODES:
-        raise _err("mode", mode, f"expected one of {', '.join(MODES)}{suggestion(str(mode), list(MODES))}", source)
-    samples = data.get("samples")
-    if mode == "grid":
-        if samples is not None:
-            raise _err("samples", samples, "samples goes with mode random or latin (a grid takes every value)", source)
-        samples = 0
-    else:
-        if samples is None:
-            raise _err("samples", None, f"mode {mode} needs samples: (the number of axis combinations)", source)
-        samples = _int(samples, "samples", source, ge=1)
-    axes_spec = data.get("axes")
-    if axes_spec is None:
-        axes_spec = []
-    if not isinstance(axes_spec, list):
-        raise _err("axes", axes_spec, "expected a list of {key: ..., values: ...}", source)
-    if mode != "grid" and not axes_spec:
-        raise _err("axes", axes_spec, f"mode {mode} needs at least one axis", source)
+        base_cfg, base_source, bdir = f.config, source, here
+    return SweepSpec(
+        name=f.name or (Path(source).stem if source else "sweep"),
+        source=source,
+        base_config=dict(base_cfg),
+        base_source=base_source,
+        base_dir=bdir,
+        set=f.set or [],
+        controllers=f.controllers,
+        axes=_parse_axes(f.axes or [], f.mode, source),
+        mode=f.mode,
+        samples=0 if f.mode == "grid" else int(f.samples),
+        repeats=f.repeats,
+        seed=f.seed,
+        success=f.success or {},
+        description=str(f.description or ""),
+        raw=dict(data),
+    )
+
+
+def _parse_axes(axes_spec: list, mode: str, source: str) -> list[Axis]:
+    """The axes of a sweep file (``axes[i]``: a key and one form of :data:`AXIS_FORMS`, a column name, a unit)."""
     axes: list[Axis] = []
     columns: list[str] = []
     for i, ax in enumerate(axes_spec):
@@ -499,28 +440,7 @@ def parse_sweep(data: Mapping, source: str = "", base_dir: str | os.PathLike | N
         unit = unit if unit is not None else AXIS_UNITS.get("urdf.mass" if k.startswith("urdf.mass") else k, "")
         scale = "log" if ("logspace" in ax or log or ("values" in ax and geometric(values))) else "linear"
         axes.append(Axis(key=k, column=column, values=values, low=lo, high=hi, log=log, unit=unit, scale=scale))
-    ctrls = data.get("controllers")
-    if ctrls is not None and (not isinstance(ctrls, list) or not ctrls or not all(isinstance(c, str) for c in ctrls)):
-        raise _err("controllers", ctrls, "expected a non-empty list of controller names", source)
-    desc = data.get("description") or ""
-    spec = SweepSpec(
-        name=name,
-        source=source,
-        base_config=dict(base_cfg),
-        base_source=base_source,
-        base_dir=bdir,
-        set=_parse_set(data.get("set"), source),
-        controllers=list(ctrls) if ctrls else None,
-        axes=axes,
-        mode=str(mode),
-        samples=int(samples),
-        repeats=_int(data.get("repeats", 1), "repeats", source, ge=1),
-        seed=_int(data.get("seed", 0), "seed", source, ge=0),
-        success=_parse_success(data.get("success"), source),
-        description=str(desc),
-        raw=dict(data),
-    )
-    return spec
+    return axes
 
 
 def load_sweep(path: str | os.PathLike) -> SweepSpec:

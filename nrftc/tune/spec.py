@@ -39,7 +39,8 @@ from typing import Any
 from ..config.schema import Section, integer, section, setting, text
 from ..exceptions import ConfigError, suggestion
 from ..scorecard import perturbations
-from ..sweep.spec import PER_AXIS_METRICS, POINT_LIMIT, SCALAR_METRICS, _axis_values, format_override
+from ..sweep.forms import _axis_values
+from ..sweep.spec import PER_AXIS_METRICS, POINT_LIMIT, SCALAR_METRICS, format_override
 
 OBJECTIVES = ("worst", "mean", "pareto")
 SAMPLERS = ("tpe", "cmaes", "random", "nsga2")
@@ -337,7 +338,7 @@ def _scenarios(value: Any, source: str) -> list[Scenario]:
                     )
                 out.append(Scenario(n, tuple(cases[n].override_strings())))
         elif isinstance(item, Mapping) and "key" in item:
-            from ..sweep.spec import DISCRETE_FORMS
+            from ..sweep.forms import DISCRETE_FORMS
 
             scenario_keys = ("key", "name", *DISCRETE_FORMS)
             for k in item:
