@@ -2,10 +2,12 @@
 
 Each family keeps one explicit :class:`Registry` in its subpackage's ``__init__.py``
 (``SURFACES``, ``ROBUST_TERMS``, ``LAWS``, ``FORCE_COMPENSATIONS``, ``TRAJECTORIES``,
-``ORIENTATIONS``, ``HUMAN_FORCES``, ``DISTURBANCES``), built from a literal dict, so every
-known name is visible in one place. A registry is a read-only ``Mapping`` of name to
-class; :meth:`Registry.register` adds a user's class and :meth:`Registry.lookup` finds
-one by name, suggesting the closest known name on a typo.
+``ORIENTATIONS``, ``HUMAN_FORCES``, ``DISTURBANCES``, the plant parts' ``SENSORS`` ... ``PUSHES``,
+``ENGINES``), built from a literal dict, so every known name is visible in one place; the
+families themselves are listed once, in :data:`nrftc.config.families.FAMILIES`. A registry is a
+read-only ``Mapping`` of name to class; :meth:`Registry.register` adds a user's class,
+:meth:`Registry.lookup` finds one by name, suggesting the closest known name on a typo, and
+:meth:`Registry.build` builds one from a spec (:meth:`nrftc.plugin.Plugin.build`).
 """
 
 from __future__ import annotations
