@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ._io import atomic_write_text, free_disk_bytes, os_cause, to_builtin
 from .checks import configured_events
 from .config import apply_overrides, build_experiment, load_experiment

@@ -258,14 +258,14 @@ def test_urdf_dynamics_and_armature_only_when_asked():
     model = load_models("z1").model
     assert model.damping.any() and model.friction.any()  # the file has them
     ctx = EngineContext(model=model, frame="", m=3, dt=1e-3, control_dt=1e-3)
-    ideal = MujocoEngine({}, context=ctx).build(model)[0]
+    ideal = MujocoEngine({}, context=ctx).compiled(model)[0]
     assert not ideal.dof_damping.any() and not ideal.dof_frictionloss.any()
-    m = MujocoEngine({"urdf_dynamics": True}, context=ctx).build(model)[0]
+    m = MujocoEngine({"urdf_dynamics": True}, context=ctx).compiled(model)[0]
     np.testing.assert_array_equal(m.dof_damping, model.damping)
     np.testing.assert_array_equal(m.dof_frictionloss, model.friction)
     assert not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FRICTIONLOSS
     a = 0.02
-    ma = MujocoEngine({"armature": a}, context=ctx).build(model)[0]
+    ma = MujocoEngine({"armature": a}, context=ctx).compiled(model)[0]
     d0, da = mujoco.MjData(ideal), mujoco.MjData(ma)
     q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
     for mm, dd in ((ideal, d0), (ma, da)):

@@ -313,3 +313,14 @@ def test_every_family_builds_through_its_registry_with_a_typed_context():
     assert np.array_equal(t.sample(0.3).p, make_trajectory(circle).sample(0.3).p)
     o = ORIENTATIONS.build("constant", "o", OrientationContext(np.eye(3)))
     assert np.array_equal(o.sample(1.0).R, make_orientation("constant", start_rotation=np.eye(3)).sample(1.0).R)
+
+
+def test_build_is_every_plug_ins_construction_classmethod():
+    """No plug-in shadows ``Plugin.build`` with a method of its own (``REGISTRY.build`` calls ``cls.build``)."""
+    import inspect
+
+    from nrftc.config.families import FAMILIES as TABLE
+
+    for family in TABLE:
+        for name, cls in family.registry.items():
+            assert isinstance(inspect.getattr_static(cls, "build"), classmethod), f"{family.key}: {name}"

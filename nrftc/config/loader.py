@@ -267,7 +267,6 @@ def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | No
     from ..human_forces import HUMAN_FORCES, HumanForceContext
     from ..model_error import apply_model_error
     from ..simulation import SimSettings
-    from ..trajectories import ORIENTATIONS, TRAJECTORIES, OrientationContext, TrajectoryContext
 
     if isinstance(config, dict) and not config.get("name"):
         config = {**config, "name": Path(source).stem if source else "experiment"}
@@ -297,19 +296,7 @@ def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | No
 
     q0, v0, start_spec = _start_state(cfg.start, robot, "start")
 
-    tspec = cfg.trajectory
-    if isinstance(tspec, Mapping) and "orientation" in tspec and not robot.task.rotational:
-        raise ConfigError(
-            "trajectory.orientation",
-            tspec["orientation"],
-            f"task {list(robot.task.axes)} has no rotational axis: remove the orientation",
-        )
-    trajectory = TRAJECTORIES.build(tspec, "trajectory", TrajectoryContext(str(base_dir)))
-    orientation = None
-    if robot.task.rotational:
-        ospec = tspec.get("orientation", "constant") if isinstance(tspec, Mapping) else "constant"
-        rotation = robot.placement(q0).rotation
-        orientation = ORIENTATIONS.build(ospec, "trajectory.orientation", OrientationContext(rotation))
+    trajectory, orientation = _reference(cfg.trajectory, robot, q0, base_dir)
 
     axes = tuple(robot.task.axes)
     force_model = HUMAN_FORCES.build(cfg.human_force.model, "human_force", HumanForceContext(axes))
@@ -363,6 +350,28 @@ def _build(config: Mapping, source: str, base_dir: Path, models: ModelCache | No
         plant_parts=plant_parts,
         engine=engine,
     )
+
+
+def _reference(tspec: Any, robot: Robot, q0: np.ndarray, base_dir: Path) -> tuple[Any, Any]:
+    """``(trajectory, orientation)`` of the ``trajectory`` section (the orientation: None for a position task).
+
+    Raises:
+        ConfigError: an orientation for a task without a rotational axis, or a bad spec (by its key path).
+    """
+    from ..trajectories import ORIENTATIONS, TRAJECTORIES, OrientationContext, TrajectoryContext
+
+    if isinstance(tspec, Mapping) and "orientation" in tspec and not robot.task.rotational:
+        raise ConfigError(
+            "trajectory.orientation",
+            tspec["orientation"],
+            f"task {list(robot.task.axes)} has no rotational axis: remove the orientation",
+        )
+    trajectory = TRAJECTORIES.build(tspec, "trajectory", TrajectoryContext(str(base_dir)))
+    if not robot.task.rotational:
+        return trajectory, None
+    ospec = tspec.get("orientation", "constant") if isinstance(tspec, Mapping) else "constant"
+    rotation = robot.placement(q0).rotation
+    return trajectory, ORIENTATIONS.build(ospec, "trajectory.orientation", OrientationContext(rotation))
 
 
 def _plant(spec: PlantSettings, robot: Robot, plant_model: pin.Model, cfg: ExperimentConfig) -> tuple[Any, Any]:

@@ -284,7 +284,7 @@ class MujocoEngine(Engine):
         self.warnings: list[str] = []
         self._path = path
         if context is not None and getattr(context, "model", None) is not None:
-            self.build(context.model)  # a description MuJoCo cannot load fails here, before any run
+            self.compiled(context.model)  # a description MuJoCo cannot load fails here, before any run
 
     def options(self, model: Any, dt: float) -> tuple[MjcfOptions, int]:
         """The :class:`MjcfOptions` for ``model`` at step dt [s], and the number of arm geoms among them."""
@@ -307,7 +307,7 @@ class MujocoEngine(Engine):
             opts.damping, opts.frictionloss = np.array(model.damping), np.array(model.friction)
         return opts, len(arm)
 
-    def build(self, model: Any, dt: float | None = None) -> tuple[Any, Any, int]:
+    def compiled(self, model: Any, dt: float | None = None) -> tuple[Any, Any, int]:
         """The compiled ``MjModel`` of a plant model (cached per model object), with its MJCF text and arm geoms."""
         key = id(model)
         if key not in self._cache:
@@ -336,7 +336,7 @@ class MujocoEngine(Engine):
             raise ConfigError(
                 f"{self._path}.urdf_dynamics", True, "with plant.friction: urdf the URDF friction counts twice: use one"
             )
-        mj_model, _, _ = self.build(plant.model, settings.dt)
+        mj_model, _, _ = self.compiled(plant.model, settings.dt)
         native = None if self.params["integrator"] == "sim" else _NATIVE[self.params["integrator"]]
         return MujocoBackend(plant, mj_model, settings.integrator, native)
 

@@ -277,11 +277,11 @@ def write_files(exp, run_dir, manifest, cfg_text, logs, metrics, failures, html,
         with _writing(hp, manifest):
             export_html(exp.robot, drawable, hp, fps=exp.output["fps"])
         files.append(hp)
-    from ..experiment import _to_builtin
+    from .._io import to_builtin
 
     mpath = run_dir / "metrics.json"
     with _writing(mpath, manifest):
-        atomic_write_text(mpath, json.dumps(_to_builtin(metrics), indent=2) + "\n")
+        atomic_write_text(mpath, json.dumps(to_builtin(metrics), indent=2) + "\n")
     files.append(mpath)
     return files
 
@@ -320,8 +320,9 @@ def hw_run(
     Returns:
         :class:`HwRunResult`. A signal (SIGINT, SIGTERM) is raised again after the files are written.
     """
+    from .._io import to_builtin
     from ..config import load_experiment
-    from ..experiment import _to_builtin, make_run_dir
+    from ..experiment import make_run_dir
     from ..manifest import RunManifest
 
     say = echo or (lambda msg: None)
@@ -332,7 +333,7 @@ def hw_run(
     limits, settings = limits or SafetyLimits(), settings or LoopSettings()
     import yaml
 
-    cfg_text = yaml.safe_dump(_to_builtin(exp.resolved), sort_keys=False)
+    cfg_text = yaml.safe_dump(to_builtin(exp.resolved), sort_keys=False)
     run_dir = make_run_dir(exp.name, out_dir, exp.output["dir"], force)
     manifest = RunManifest.start(run_dir, exp.name, cfg_text)
     load = machine_load()
