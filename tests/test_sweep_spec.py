@@ -293,3 +293,26 @@ def test_a_point_that_cannot_be_built_on_a_worker_gives_failed_rows():
     rows = run_point(job, point)
     assert [r["controller"] for r in rows] == ["A", "B"]
     assert all(r["status"] == "failed" and r["success"] is False and "ConfigError" in r["reason"] for r in rows)
+
+
+def test_a_worker_builds_every_batch_through_its_process_cache(tmp_path, monkeypatch):
+    """``run_batch`` without a cache uses the process's (``process_models()``): two batches, one parse."""
+    from nrftc.sweep import worker
+    from nrftc.sweep.execute import _job
+    from nrftc.sweep.worker import point_payload, process_models, run_batch
+    from nrftc.urdf_loader import ModelCache, load_models
+
+    parsed: list[str] = []
+
+    def counting(urdf, *args, **kw):
+        parsed.append(str(urdf))
+        return load_models(urdf, *args, **kw)
+
+    spec = parse_sweep(sweep(set={"sim.T": 0.01}, axes=[{"key": "trajectory.radius", "values": [0.05, 0.1]}]))
+    prep = prepare(spec, tmp_path)
+    pts = expand(prep)
+    resolve_points(prep, pts)
+    monkeypatch.setattr(worker, "_PROCESS_MODELS", ModelCache(loader=counting))
+    rows = [*run_batch(_job(prep), [point_payload(pts[0])]), *run_batch(_job(prep), [point_payload(pts[1])])]
+    assert len(parsed) == 1 and process_models().parses == 1
+    assert all(r["status"] == "ok" for r in rows)
