@@ -343,14 +343,14 @@ def simulate(
             or backend whose sizes differ from the controller's robot, or settings with T < control_dt.
     """
     from .engines.pinocchio import PinocchioBackend
+    from .plant import TaskTruth
     from .plant.path import SignalPath
 
     task = controller.robot.task
     q0, v0 = _check_run(controller, plant, q0, v0, settings)
     n = settings.n_control + 1
     stepper(settings.integrator)  # an unknown name fails here, before the run, not at the first plant step
-    if backend is None:
-        backend = PinocchioBackend(plant, settings.dt, settings.integrator)
+    backend = backend if backend is not None else PinocchioBackend(plant, settings.dt, settings.integrator)
     if (backend.nq, backend.nv) != (plant.model.nq, plant.model.nv):
         raise InputError("simulate", "backend", f"has nq, nv = {backend.nq}, {backend.nv}: expected the plant's")
     ts = np.arange(n) * settings.control_dt  # equal to k * control_dt, bit for bit
@@ -360,11 +360,7 @@ def simulate(
     else:
         table, poses = _sample_reference(reference, ts, task, desired_position)
     signals = SignalPath(plant.sensing, plant.actuation, settings.torque_limits)
-    truth = None
-    if signals.senses:
-        from .plant import TaskTruth
-
-        truth = TaskTruth(controller.robot.model, controller.robot.ee_frame_id, task)
+    truth = TaskTruth(controller.robot.model, controller.robot.ee_frame_id, task) if signals.senses else None
     rec = Recorder(n, task, plant.model.nq, plant.model.nv, truth)
     rec.buf["t"][:] = ts
     controller.reset()

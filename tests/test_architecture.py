@@ -102,9 +102,7 @@ MODULE_WRITES = {
 }
 
 #: functions over MAX_FUNCTION_LINES lines that are allowed for now, with the reason
-LONG_FUNCTIONS = {
-    "nrftc.simulation.simulate": "being split on branch seam (103 lines after its first step)",
-}
+LONG_FUNCTIONS = {}
 #: packages whose import cycle is allowed for now, with the reason
 CYCLES = {"nrftc.kernels": "the kernels' numba helpers, being moved into a module of their own on branch step"}
 MAX_FUNCTION_LINES = 100
