@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..disturbances.paper import paper_axis
-from . import drop_stale_cache, njit
+from .jit import drop_stale_cache, njit
 
 # the cached kernels compile the paper disturbance's function in: an edit to its file discards the cache too
 drop_stale_cache(__file__, [inspect.getfile(paper_axis)])
