@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -13,14 +12,14 @@ import pinocchio as pin
 from .exceptions import ConfigError, InputError, TaskError, check_keys
 from .force_compensation import ForceCompensation
 from .integrators import is_euclidean
-from .kernels.binding import compiled_step
-from .laws import AccelerationLaw, ControlLaw, law_class
+from .kernels.binding import StagedStep
+from .kernels.stages import Status
+from .kernels.terms import StepTerms
+from .laws import ControlLaw, law_class
 from .laws.compose import compose_law
 from .params import as_float, as_vector
 from .robot import _F64, input_array, input_pose
-from .task_dynamics import CoreTerms
 
-_log3 = pin.log3
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _cat, _ufp, _gfj, _gfca, _gfjtv, _ccm = (
     pin.computeAllTerms,
@@ -84,11 +83,59 @@ class NullSpacePosture:
         return M @ (self.kp * dq - self.kd * v) + nle
 
 
+class StepInputs:
+    """The checks of :meth:`Controller.compute`'s arguments: shapes against the model and finite values.
+
+    Args:
+        robot: the controller's robot (its nq, nv, task and name are read).
+    """
+
+    def __init__(self, robot):
+        self.robot = robot
+        m = robot.task.m
+        self._rot = robot.task.rotational
+        self._shapes = ((robot.nq,), (robot.nv,), (m,))
+
+    def well_formed(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> bool:
+        """True if the arguments are float64 arrays of the model's shapes (xd an SE3 for a rotational task; f_ext
+        may be None): the layout the step reads without converting."""
+        sq, sv, sm = self._shapes
+        F = _F64
+        return (
+            type(q) is np.ndarray and q.shape == sq and q.dtype is F
+            and type(v) is np.ndarray and v.shape == sv and v.dtype is F
+            and type(xd_dot) is np.ndarray and xd_dot.shape == sm and xd_dot.dtype is F
+            and type(xd_ddot) is np.ndarray and xd_ddot.shape == sm and xd_ddot.dtype is F
+            and ((type(xd) is pin.SE3) if self._rot else (type(xd) is np.ndarray and xd.shape == sm and xd.dtype is F))
+            and (f_ext is None or (type(f_ext) is np.ndarray and f_ext.shape == sm and f_ext.dtype is F))
+        )  # fmt: skip
+
+    def converted(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> tuple[Any, ...]:
+        """The arguments as float arrays of the model's shapes, or InputError naming one."""
+        where, name = "Controller.compute", self.robot.name
+        sq, sv, sm = self._shapes
+        q = input_array(where, "q", q, sq, f"nq of {name}")
+        v = input_array(where, "v", v, sv, f"nv of {name}")
+        task = f"task {list(self.robot.task.axes)}"
+        if not self._rot:
+            xd = input_array(where, "xd", xd, sm, task)
+        xd_dot = input_array(where, "xd_dot", xd_dot, sm, task)
+        xd_ddot = input_array(where, "xd_ddot", xd_ddot, sm, task)
+        if f_ext is not None:
+            f_ext = input_array(where, "f_ext", f_ext, sm, task)
+        if self._rot:
+            xd = input_pose(where, "xd", xd)
+        return q, v, xd, xd_dot, xd_ddot, f_ext
+
+
 class Controller:
     """A task-space controller for one robot: ``tau = compute(t, q, v, xd, xd_dot, xd_ddot, f_ext)``.
 
-    Build it with :func:`build_controller`. It keeps its own ``pin.Data`` (and the
-    state of its robust term), so one instance serves one control loop.
+    Build it with :func:`build_controller`. It keeps its own ``pin.Data`` (and the state of its robust term), so
+    one instance serves one control loop. Its three jobs are in three places: the argument checks
+    (:class:`StepInputs`), Pinocchio's calls (here), and the arithmetic after them (:attr:`step`, a
+    :class:`~nrftc.kernels.binding.StagedStep` on its workspace: compiled, or the same functions in plain
+    Python with ``NRFTC_JIT=0``).
 
     Attributes:
         robot: the robot whose model the controller uses.
@@ -98,11 +145,13 @@ class Controller:
         dt: control period [s].
         name: a label (e.g. "NRFTC").
         spec: the resolved spec (defaults filled in).
-        last: :class:`StepInfo` of the last call.
+        data: the controller's ``pin.Data``.
+        step: the staged control step (:class:`~nrftc.kernels.binding.StagedStep`).
+        last: :class:`StepInfo` of the last call (views into the step's workspace).
         check_inputs: check every :meth:`compute` call's arguments (shapes against the model, all
-            finite) before anything changes; False skips it in a loop that guarantees them.
-        terms: the :class:`~nrftc.task_dynamics.CoreTerms` record of the last call (J, Dx, Jbar,
-            hx, Cx, sigma_min, eps, placement, M, nle), filled in place by every :meth:`compute`.
+            finite) before anything changes; False skips the finiteness check in a loop that guarantees them.
+        terms: the :class:`~nrftc.kernels.terms.StepTerms` view of the last call (J, Dx, Jbar, hx, Cx,
+            sigma_min, eps, placement, M, nle).
     """
 
     def __init__(
@@ -122,40 +171,23 @@ class Controller:
         self.dt = dt
         self.name = name
         self.spec = spec
-        self.terms = CoreTerms(
-            robot.model,
-            robot.ee_frame_id,
-            robot.task.index,
-            sigma_threshold=robot.sigma_threshold,
-            damping=robot.damping,
-            with_cx=law.needs_cx,
-        )
-        self._rows = robot.task.index
+        self.data = robot.model.createData()
+        self._inputs = StepInputs(robot)
+        self.step = StagedStep(self, NullSpacePosture)
+        ws = self.step.ws
+        self.terms = StepTerms(ws, robot.model, self.data, robot.ee_frame_id, self.step.coriolis)
+        e, edot, s, Fx = ws.rec
+        self.last = StepInfo(e, edot, s, Fx)
         self._rot = robot.task.rotational
-        # the task's rows of the 6-D pose error, or None when it takes all six
-        self._pose_rows = None if robot.task.m == 6 else robot.task.rows.tolist()
-        # the computed-torque form Fx = Dx a + hx: the law's acceleration, applied through CoreTerms.task_force
-        self._acceleration = law.acceleration if isinstance(law, AccelerationLaw) else None
-        m = robot.task.m
-        self._shapes = ((robot.nq,), (robot.nv,), (m,))
-        self.last = StepInfo(np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m))
-        # the compiled step (nrftc.kernels) when every part is a built-in it compiles, else None
-        self.compiled = compiled_step(self, null_space is None or type(null_space) is NullSpacePosture)
-        if self.compiled is not None:
-            e, edot, s, Fx = self.compiled.rec
-            self.last = StepInfo(e, edot, s, Fx)
-        self._check = True
 
     @property
     def check_inputs(self) -> bool:
         """Check every :meth:`compute` call's arguments (shapes, finite values) before anything changes."""
-        return self._check
+        return self.step.checking()
 
     @check_inputs.setter
     def check_inputs(self, on: bool) -> None:
-        self._check = bool(on)
-        if self.compiled is not None:
-            self.compiled.set_check(self._check)
+        self.step.set_check(bool(on))
 
     def reset(self) -> None:
         """Clear the law's internal state (super-twisting integrals)."""
@@ -171,7 +203,7 @@ class Controller:
         xd_ddot: np.ndarray,
         f_ext: np.ndarray | None = None,
     ) -> np.ndarray:
-        """Joint torque for one control step.
+        """Joint torque for one control step: Pinocchio's calls, then the staged step.
 
         Args:
             t: time [s] (unused by the shipped laws; for user laws and logs).
@@ -182,164 +214,49 @@ class Controller:
             f_ext: sensed human force (m,) [N], needed by ``force_compensation: measured``.
 
         Returns:
-            tau (nv,) [N m]: ``J^T (Fx + Ff) + (I - J^T Jbar^T) tau_0``.
+            tau (nv,) [N m]: ``J^T (Fx + Ff) + (I - J^T Jbar^T) tau_0`` (a new array).
 
         Raises:
-            InputError: (when :attr:`check_inputs`) an argument of another shape than the model's, or
-                NaN/inf in one, raised before any state (the super-twisting integral) changes.
+            InputError: an argument of another shape than the model's, or (when :attr:`check_inputs`) NaN/inf
+                in one, raised before any state (the super-twisting integral) changes.
         """
-        if self.compiled is not None:
-            return self._compute_compiled(q, v, xd, xd_dot, xd_ddot, f_ext)
-        if self._check:
-            q, v, xd, xd_dot, xd_ddot, f_ext = self._checked(q, v, xd, xd_dot, xd_ddot, f_ext)
-        ct = self.terms.update(q, v)
-        J, pl = ct.J, ct.placement
-        if self._rot:
-            # [p - p_d, log3(R R_d^T)] (pose_error), in plain floats
-            e_l = (pl.translation - xd.translation).tolist() + _log3(pl.rotation @ xd.rotation.T).tolist()
-            rows = self._pose_rows
-            if rows is not None:
-                e_l = [e_l[i] for i in rows]
-            e = np.array(e_l)
-        else:
-            e = pl.translation[self._rows] - xd
-            e_l = e.tolist()
-        edot = J @ v - xd_dot
-        acceleration = self._acceleration
-        if acceleration is not None:
-            # Fx = Dx a + hx, applied through the factorization of Lambda^-1 (Dx is not formed)
-            a, s_l = acceleration(e_l, edot.tolist(), xd_dot.tolist(), xd_ddot.tolist())
-            Fx = ct.task_force(a)
-            s = np.array(s_l)
-        else:
-            Fx, s = self.law.force(ct.Dx, ct.hx, ct.Cx, e, edot, xd_dot, xd_ddot)
-            Fx, s = np.array(Fx, dtype=float), np.array(s, dtype=float)  # the law may reuse its arrays
-        Ff = self.force_compensation.value(f_ext)
-        if Ff is not None:
-            Fx = Fx + Ff
-        if self.null_space is None:
-            tau = J.T @ Fx
-        else:
-            # J^T Fx + (I - J^T Jbar^T) tau_0 = J^T (Fx - Jbar^T tau_0) + tau_0
-            tau0 = self.null_space.torque(q, v, ct.M, ct.nle)
-            tau = J.T @ (Fx - ct.null_space_force(tau0)) + tau0
-        last = self.last
-        last.e, last.edot, last.s, last.Fx = e, edot, s, Fx
-        last.sigma_min, last.regularized = ct.sigma_min, ct.eps > 0.0
-        return tau
-
-    def _compute_compiled(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> np.ndarray:
-        """:meth:`compute` on the compiled path (:mod:`nrftc.kernels.control`): 4 Pinocchio calls, 1 kernel call."""
-        rot = self._rot
-        if not self._well_formed(q, v, xd, xd_dot, xd_ddot, f_ext):
-            # convert (lists, other dtypes) or raise naming the argument; the kernel reads only this layout
-            q, v, xd, xd_dot, xd_ddot, f_ext = self._converted(q, v, xd, xd_dot, xd_ddot, f_ext)
-        k: Any = self.compiled
-        ct = self.terms
-        model, data, fid = ct.model, ct.data, ct.frame_id
+        if not self._inputs.well_formed(q, v, xd, xd_dot, xd_ddot, f_ext):
+            # convert (lists, other dtypes) or raise naming the argument; the stages read only this layout
+            q, v, xd, xd_dot, xd_ddot, f_ext = self._inputs.converted(q, v, xd, xd_dot, xd_ddot, f_ext)
+        step = self.step
+        model, data, fid = self.robot.model, self.data, self.robot.ee_frame_id
         _cat(model, data, q, v)  # D, C v + G, joint Jacobians, and the bias accelerations (zero joint acceleration)
         _ufp(model, data, fid)
         J6 = _gfj(model, data, fid, _LWA)
-        # the kernel's Jdot argument: LSMC's Cx needs Jdot itself (6, nv) (computeAllTerms filled data.dJ) and the
-        # Coriolis matrix; the others need Jdot v (6,) (computeAllTerms left the bias accelerations)
-        if k.lsmc:
-            jdot = _gfjtv(model, data, fid, _LWA)
-            _ccm(model, data, q, v)  # into data.C, a live view among the kernel's fixed arguments
-        else:
-            jdot = _gfca(model, data, fid, _LWA).vector
-        if rot:
-            xp, xR = xd.translation, xd.rotation
-        else:
-            xp, xR = xd, k.xR_none
-        if f_ext is None:
-            if k.needs_f:
-                self.force_compensation.value(None)  # raises: the term needs the sensed force
-            f, fixed = k.zeros_m, k.fixed_nof
-        else:
-            f, fixed = f_ext, k.fixed_f
-        if not k.euclidean:
-            k.ns[2] = pin.difference(model, q, self.null_space.posture)  # type: ignore[union-attr]
-        try:
-            status = k.kernel(J6, jdot, q, v, xp, xR, xd_dot, xd_ddot, f, *fixed)
-        except TypeError:  # a read-only array (the compiled signature takes writable ones): run on copies
-            args = (np.array(x) for x in (q, v, xp, xR, xd_dot, xd_ddot, f))
-            status = k.kernel(J6, jdot, *args, *fixed)
-        smin, eps, axis, _fault = k.out.tolist()
-        ct.sigma_min, ct.eps = smin, eps
-        ct.J, ct.Jdot_v, ct.MiJT, ct._lam_inv = k.record  # what the kernel wrote, whatever rebound them since
-        ct._chol = ct._explicit = False
-        ct._Dx = ct._Jbar = ct._hx = ct._h_acc = None
-        if k.lsmc:
-            ct._Dx, ct.Cx = k.Dx, k.Cx
-        if status != 0.0:
-            self._compiled_failure(status, int(axis), q, v, xd, xd_dot, xd_ddot, f_ext)
-        last = self.last
-        last.sigma_min, last.regularized = smin, eps > 0.0
-        return k.tau.copy()
+        if step.dj:  # Cx needs Jdot itself (computeAllTerms filled data.dJ) and the Coriolis matrix (into data.C)
+            a6, dJ6 = None, _gfjtv(model, data, fid, _LWA)
+            _ccm(model, data, q, v)
+        else:  # Jdot v: computeAllTerms left the bias accelerations
+            a6, dJ6 = _gfca(model, data, fid, _LWA).vector, None
+        status = step.run(J6, a6, dJ6, q, v, xd, self._rot, xd_dot, xd_ddot, f_ext)
+        if status != Status.OK:
+            self._failure(status, q, v, xd, xd_dot, xd_ddot, f_ext)
+        last, out = self.last, step.ws.out
+        last.sigma_min, last.regularized = float(out[0]), bool(out[1] > 0.0)
+        return step.ws.tau.copy()
 
-    def _compiled_failure(
-        self, status: float, axis: int, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any
-    ) -> None:
-        """Raise the error of a kernel status (non-finite input, a surface fault, a failed factorization)."""
-        if status == 1.0:
-            self._checked(q, v, xd, xd_dot, xd_ddot, f_ext)  # raises, naming the argument
+    def _failure(self, status: Status, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> None:
+        """Raise the error of a step's status (a non-finite input, a surface fault, a failed factorization)."""
+        if status == Status.NOT_FINITE:
+            self._inputs.converted(q, v, xd, xd_dot, xd_ddot, f_ext)  # raises, naming the argument
             raise InputError("Controller.compute", "input", "is not finite")  # pragma: no cover
-        if status == 2.0:
-            rec = self.compiled.rec  # type: ignore[union-attr]
+        if status == Status.SURFACE_FAULT:
+            rec = self.step.ws.rec
             surface = self.law.surface  # type: ignore[attr-defined]
             surface.evaluate_floats(rec[0].tolist(), rec[1].tolist())  # raises the surface's error
-        what = "D(q)" if status == 3.0 else "J D^-1 J^T"
+        what = "D(q)" if status == Status.D_NOT_POSITIVE else "J D^-1 J^T"
         raise TaskError(f"{what} is not positive definite (Cholesky failed)")
-
-    def _well_formed(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> bool:
-        """True if the arguments of :meth:`compute` are float64 arrays of the model's shapes (xd an SE3 for a
-        rotational task; f_ext may be None): the layout both paths read without converting."""
-        sq, sv, sm = self._shapes
-        F = _F64
-        return (
-            type(q) is np.ndarray and q.shape == sq and q.dtype is F
-            and type(v) is np.ndarray and v.shape == sv and v.dtype is F
-            and type(xd_dot) is np.ndarray and xd_dot.shape == sm and xd_dot.dtype is F
-            and type(xd_ddot) is np.ndarray and xd_ddot.shape == sm and xd_ddot.dtype is F
-            and ((type(xd) is pin.SE3) if self._rot else (type(xd) is np.ndarray and xd.shape == sm and xd.dtype is F))
-            and (f_ext is None or (type(f_ext) is np.ndarray and f_ext.shape == sm and f_ext.dtype is F))
-        )  # fmt: skip
-
-    def _converted(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> tuple[Any, ...]:
-        """The arguments of :meth:`compute` as float arrays of the model's shapes, or InputError naming one."""
-        where, name = "Controller.compute", self.robot.name
-        sq, sv, sm = self._shapes
-        q = input_array(where, "q", q, sq, f"nq of {name}")
-        v = input_array(where, "v", v, sv, f"nv of {name}")
-        task = f"task {list(self.robot.task.axes)}"
-        if not self._rot:
-            xd = input_array(where, "xd", xd, sm, task)
-        xd_dot = input_array(where, "xd_dot", xd_dot, sm, task)
-        xd_ddot = input_array(where, "xd_ddot", xd_ddot, sm, task)
-        if f_ext is not None:
-            f_ext = input_array(where, "f_ext", f_ext, sm, task)
-        if self._rot:
-            xd = input_pose(where, "xd", xd)
-        return q, v, xd, xd_dot, xd_ddot, f_ext
-
-    def _checked(self, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> tuple[Any, ...]:
-        """The arguments of :meth:`compute`, checked (a fast path for float arrays of the right shapes)."""
-        ok = self._well_formed(q, v, xd, xd_dot, xd_ddot, f_ext)
-        if ok:  # a sum is finite iff every entry is (an overflow to inf is re-checked below); tolist: cheapest
-            vals = q.tolist() + v.tolist() + xd_dot.tolist() + xd_ddot.tolist()
-            vals += (xd.translation.tolist() + xd.rotation.ravel().tolist()) if self._rot else xd.tolist()
-            if f_ext is not None:
-                vals += f_ext.tolist()
-            ok = math.isfinite(sum(vals))
-        if not ok:  # the slow path: convert, or raise naming the argument
-            return self._converted(q, v, xd, xd_dot, xd_ddot, f_ext)
-        return q, v, xd, xd_dot, xd_ddot, f_ext
 
     @property
     def placement(self) -> pin.SE3:
         """The end-effector world placement at the state of the last :meth:`compute` call.
 
-        A live view into :attr:`terms` (overwritten by the next call): copy it to keep it.
+        A live view into :attr:`data` (overwritten by the next call): copy it to keep it.
         """
         return self.terms.placement
 

@@ -35,6 +35,7 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "nrftc.urdf_loader",
             "nrftc.robot",
             "nrftc.task_dynamics",
+            "nrftc.task_error",
             "nrftc.theory",
         ),
     ),
@@ -245,6 +246,21 @@ def test_no_import_cycle():
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
 
 
+def back_imports(g: dict[str, set[str]]) -> list[str]:
+    """Every submodule that imports its own package's ``__init__`` while that ``__init__`` imports it (even lazily)."""
+    bad = []
+    for mod, deps in g.items():
+        for dep in deps:
+            if _is_package_init(dep) and mod.startswith(dep + ".") and mod in g.get(dep, set()):
+                bad.append(f"{mod} <-> {dep}")
+    return sorted(bad)
+
+
+def test_no_submodule_imports_the_package_init_that_imports_it():
+    bad = back_imports(graph())
+    assert not bad, "a package and its module import each other:\n" + "\n".join(bad)
+
+
 def test_no_module_over_600_lines():
     long = {m: n for m, p in all_modules().items() if (n := len(p.read_text().splitlines())) > 600}
     assert not long, f"modules over 600 lines: {long}"
@@ -393,3 +409,5 @@ def test_the_gates_can_fail():
     pkg = {"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": {"nrftc.k"}, "nrftc.k.b": set()}
     assert package_cycles(pkg, {"nrftc.k"}) == {"nrftc.k": ["nrftc.k", "nrftc.k.a", "nrftc.k"]}
     assert package_cycles({"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": set()}, {"nrftc.k"}) == {}
+    back = {"nrftc.kernels": {"nrftc.kernels.control"}, "nrftc.kernels.control": {"nrftc.kernels"}}
+    assert back_imports({**back, "nrftc.kernels.jit": set()}) == ["nrftc.kernels.control <-> nrftc.kernels"]

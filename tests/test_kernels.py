@@ -12,6 +12,7 @@ import nrftc
 from nrftc import kernels
 from nrftc.exceptions import InputError, SingularityError
 from nrftc.kernels import control as K
+from nrftc.kernels import stages as S
 from nrftc.surfaces import SURFACES, NFTSSurface, register_surface
 from nrftc.surfaces.base import SlidingSurface
 
@@ -127,32 +128,37 @@ def _reference(robot, q, rng):
     return xd, 0.1 * rng.standard_normal(m), rng.standard_normal(m)
 
 
-def _pair(robot, spec, python_path):
+def _pair(robot, spec, python_path, kind=None):
     fast = nrftc.build_controller(robot, spec, dt=1e-3)
     with python_path:
         slow = nrftc.build_controller(robot, spec, dt=1e-3)
-    assert fast.compiled is not None and slow.compiled is None
+    assert fast.step.compiled and not slow.step.compiled
+    assert fast.step.kind == slow.step.kind == (kind or ("lsmc" if spec.get("law") == "lsmc" else "nrftc"))
     return fast, slow
 
 
 def _agree(fast, slow, robot, n=40, seed=0, f=True):
+    """The compiled stages and the same functions in plain Python give the same bits, and the reference's values."""
     rng = np.random.default_rng(seed + 100)
     for q, v in _states(robot, n, seed):
         xd, xd_dot, xd_ddot = _reference(robot, q, rng)
         f_ext = rng.standard_normal(robot.task.m) if f else None
         t1 = fast.compute(0.0, q, v, xd, xd_dot, xd_ddot, f_ext)
         t2 = slow.compute(0.0, q, v, xd, xd_dot, xd_ddot, f_ext)
-        scale = max(1.0, float(np.max(np.abs(t2))))
-        assert np.max(np.abs(t1 - t2)) <= 1e-10 * scale, (t1, t2)
+        assert t1.tobytes() == t2.tobytes(), (t1, t2)
         for a, b in ((fast.last.e, slow.last.e), (fast.last.edot, slow.last.edot), (fast.last.s, slow.last.s),
                      (fast.last.Fx, slow.last.Fx)):  # fmt: skip
-            assert np.allclose(a, b, rtol=1e-10, atol=1e-12)
-        assert fast.last.sigma_min == pytest.approx(slow.last.sigma_min, rel=1e-9, abs=1e-12)
-        assert fast.last.regularized == slow.last.regularized
-        assert np.allclose(fast.terms.Dx, slow.terms.Dx, rtol=1e-10, atol=1e-12)  # the record stays usable
-        assert np.allclose(fast.terms.hx, slow.terms.hx, rtol=1e-10, atol=1e-10)
-    state = (lambda c: c.law.fr.state) if fast.compiled.lsmc else (lambda c: c.law.robust.state)
-    assert np.allclose(state(fast), state(slow), rtol=1e-12, atol=1e-14)
+            assert a.tobytes() == b.tobytes()
+        assert fast.last.sigma_min == slow.last.sigma_min and fast.last.regularized == slow.last.regularized
+        # the record against the NumPy reference (task_dynamics.compute), to rounding
+        ref = robot.task_dynamics(q, v)
+        assert np.allclose(fast.terms.J, ref.J, rtol=0, atol=1e-14)
+        assert np.allclose(fast.terms.Dx, ref.Dx, rtol=1e-9, atol=1e-9 * np.max(np.abs(ref.Dx)))
+        assert np.allclose(fast.terms.hx, ref.hx, rtol=1e-8, atol=1e-8 * max(1.0, np.max(np.abs(ref.hx))))
+        assert fast.last.sigma_min == pytest.approx(ref.sigma_min, rel=1e-9, abs=1e-12)
+        assert np.allclose(fast.last.e, robot.task.error(robot.task.coordinates(ref.placement), xd), rtol=0, atol=1e-8)
+    state = (lambda c: c.law.fr.state) if fast.step.kind == "lsmc" else (lambda c: c.law.robust.state)
+    assert state(fast).tobytes() == state(slow).tobytes()
 
 
 @pytest.mark.parametrize("surface", sorted(SURFACE_PARAMS))
@@ -191,10 +197,8 @@ def test_lsmc_compiled_equals_plain_python_square_and_redundant(arm, request, py
     robot = request.getfixturevalue(arm)
     spec = {"law": "lsmc", **({"null_space": {"kp": 20.0}} if robot.is_redundant else {})}
     fast, slow = _pair(robot, spec, python_path)
-    assert fast.compiled.lsmc
     _agree(fast, slow, robot, seed=4, f=False)
-    assert np.allclose(fast.terms.Cx, slow.terms.Cx, rtol=1e-9, atol=1e-9)
-    assert np.allclose(fast.law.fr.state, slow.law.fr.state, rtol=1e-12, atol=1e-14)
+    assert fast.terms.Cx.tobytes() == slow.terms.Cx.tobytes()
 
 
 @pytest.mark.parametrize("task", [["y"], ["rx", "ry", "rz"], ["y", "z", "rx"]])
@@ -241,15 +245,19 @@ def test_super_twisting_state_advances_resets_and_can_be_set(two_link):
     assert not np.allclose(tau_set, c.compute(0.0, q, v, xd, np.zeros(2), np.zeros(2)))
 
 
-def test_the_record_shows_the_last_compiled_call_even_after_a_manual_update(two_link):
+def test_the_record_is_a_view_on_the_workspace_and_matches_the_reference(two_link):
     c = nrftc.build_controller(two_link, {"law": "nrftc"}, dt=1e-3)
     q, v, xd = np.array([0.3, 1.2]), np.array([0.1, -0.2]), np.array([0.6, 0.6])
-    c.terms.update(np.array([-0.5, 0.8]), np.zeros(2))  # rebinds the record's arrays
     c.compute(0.0, q, v, xd, np.zeros(2), np.zeros(2))
+    ws = c.step.ws
+    assert c.terms.J is ws.J and c.terms.MiJT is ws.X and c.last.e.base is ws.rec  # views, not copies
     ref = two_link.task_dynamics(q, v)
     assert np.allclose(c.terms.J, ref.J, rtol=0, atol=1e-14)
     assert np.allclose(c.terms.Dx, ref.Dx, rtol=1e-12, atol=1e-12)
     assert np.allclose(c.terms.Jdot_v, ref.Jdot_v, rtol=1e-12, atol=1e-14)
+    assert np.allclose(c.terms.Jbar, ref.Jbar, rtol=1e-12, atol=1e-12)
+    with pytest.raises(AttributeError):
+        c.terms.sigma_min = 1.0  # read from the workspace, not set from outside
 
 
 def test_user_surface_and_overridden_float_method_run_on_the_python_path(two_link):
@@ -269,7 +277,7 @@ def test_user_surface_and_overridden_float_method_run_on_the_python_path(two_lin
         register_surface("tweaked_kernel_test", Tweaked)
         for name in ("mine_kernel_test", "tweaked_kernel_test"):
             c = nrftc.build_controller(two_link, {"law": "nrftc", "surface": name}, dt=1e-3)
-            assert c.compiled is None
+            assert c.step.compiled and c.step.kind == "acceleration"  # the stages compiled, the plug-in's law Python
             assert np.all(np.isfinite(c.compute(0.0, np.array([0.3, 1.2]), np.zeros(2), np.array([0.6, 0.6]),
                                                 np.zeros(2), np.zeros(2))))  # fmt: skip
     finally:
@@ -297,7 +305,7 @@ def test_check_inputs_switch_reaches_the_kernel(two_link):
     with pytest.raises(InputError, match="xd_ddot is not finite"):
         c.compute(0.0, *args, bad)
     c.check_inputs = False
-    assert c.compiled.I_f[K.I_CHECK] == 0 and c.compiled.I_nof[K.I_CHECK] == 0
+    assert not c.check_inputs and c.step.ws.settings[S.I_CHECK] == 0
     c.compute(0.0, *args, bad)  # not checked: NaN goes through (the caller guarantees its inputs)
     c.check_inputs = True
     with pytest.raises(InputError, match="xd_ddot is not finite"):
@@ -310,7 +318,7 @@ def test_check_inputs_switch_reaches_the_kernel(two_link):
 def test_kernels_off_switch(two_link, python_path):
     with python_path:
         assert not kernels.jit_enabled()
-        assert nrftc.build_controller(two_link, {"law": "nrftc"}, dt=1e-3).compiled is None
+        assert not nrftc.build_controller(two_link, {"law": "nrftc"}, dt=1e-3).step.compiled
     assert kernels.jit_enabled()
 
 
@@ -328,3 +336,120 @@ def test_stale_cache_is_dropped_when_a_compiled_in_source_changes(tmp_path):
     dep.write_text("def f(): return 2\n")  # the compiled-in function changed: the module's cache goes
     assert kernels.drop_stale_cache(str(mod), [str(dep)])
     assert sorted(p.name for p in cache.iterdir()) == ["kern.sources.sha256", "other.step-3.py311.nbi"]
+
+
+def test_every_stage_function_compiled_has_the_plain_functions_code():
+    for f in S.FUNCTIONS:
+        assert K.compiled(f.__name__).py_func.__code__ is f.__code__, f.__name__
+
+
+def _axis_args(kind, obj, rng):
+    """Sample arguments (plain floats and the axis constants as an array) for one AXIS function."""
+    c = np.array(obj.axis_constants()[0] if kind != "law" else obj._rows[0] if obj.AXIS is S.lsmc_axis else (0.0,))
+    x = [float(v) for v in rng.standard_normal(4)]
+    if kind == "surface":
+        return (x[0], x[1], c)
+    if kind == "robust":
+        return (x[0], abs(x[1]) + 0.1, x[2], c)
+    if obj.AXIS is S.lsmc_axis:
+        return (x[0], x[1], x[2], x[3], c)
+    return (x[0], x[1], x[2])
+
+
+@pytest.mark.parametrize("family", ["surface", "robust", "law"])
+def test_every_registered_builtin_axis_function_compiles_and_runs_in_the_compiled_step(family, two_link):
+    """A registered built-in with an AXIS function must be known to the stages and compile (else this fails)."""
+    from nrftc.laws import LAWS
+    from nrftc.robust_terms import ROBUST_TERMS
+
+    registry = {"surface": SURFACES, "robust": ROBUST_TERMS, "law": LAWS}[family]
+    known = {"surface": S.SURFACE_AXES, "robust": S.ROBUST_AXES, "law": S.LAW_AXES}[family]
+    rng = np.random.default_rng(17)
+    checked = 0
+    for name in registry.names():
+        cls = registry[name]
+        if cls.AXIS is None:
+            continue
+        assert cls.AXIS in known, f"{family} {name!r}: its AXIS is not compiled into the stages"
+        spec = {"law": name} if family == "law" else {"law": "nrftc", family: name}
+        spec["params"] = {**SURFACE_PARAMS.get(name, {})}
+        ctrl = nrftc.build_controller(two_link, spec, dt=1e-3)
+        assert ctrl.step.compiled and ctrl.step.kind == ("lsmc" if name == "lsmc" else "nrftc"), name
+        part = ctrl.law if family == "law" else getattr(ctrl.law, family)
+        for _ in range(20):
+            args = _axis_args(family, part, rng)
+            assert K.compiled(cls.AXIS.__name__)(*args) == cls.AXIS(*args), name
+        checked += 1
+    assert checked >= 3
+
+
+def test_the_status_is_an_integer_enum():
+    assert [int(s) for s in S.Status] == [0, 1, 2, 3, 4]
+    assert S.Status(2) is S.Status.SURFACE_FAULT and isinstance(S.Status.OK, int)
+
+
+class _Halve(nrftc.force_compensation.ForceCompensation):
+    """A plug-in force compensation (not affine): Ff = f / 2 [N]."""
+
+    name = "halve_kernel_test"
+
+    def value(self, f_ext):
+        return None if f_ext is None else 0.5 * np.asarray(f_ext)
+
+
+def _plugin_controllers(robot):
+    """Controllers of the three plug-in paths: a Python law (force form), a Python surface, a Python Ff."""
+    from nrftc.controller import Controller, NullSpacePosture
+    from nrftc.laws.compose import compose_law
+
+    class Tanh(SlidingSurface):
+        name = "tanh_kernel_test"
+
+        def evaluate(self, e, edot):
+            return edot + 2.0 * np.tanh(e), -2.0 * edot / np.cosh(e) ** 2, np.ones(self.m)
+
+    class Force(nrftc.laws.ControlLaw):
+        name = "force_kernel_test"
+        needs_cx = True
+
+        def force(self, Dx, hx, Cx, e, edot, xd_dot, xd_ddot):
+            s = edot + 3.0 * e
+            return Dx @ (xd_ddot - 3.0 * edot - 20.0 * s) + hx - 0.1 * Cx @ s, s
+
+    class Posture(NullSpacePosture):
+        def torque(self, q, v, M, nle):
+            return super().torque(q, v, M, nle) * 0.5
+
+    out = []
+    register_surface("tanh_kernel_test", Tanh)
+    try:
+        out.append(nrftc.build_controller(robot, {"law": "nrftc", "surface": "tanh_kernel_test"}, dt=1e-3))
+        law, fc, spec = compose_law({"law": "nrftc"}, robot.task.m, 1e-3, "c")
+        out.append(Controller(robot, law, _Halve(robot.task.m), None, 1e-3, "ff", spec))
+        out.append(Controller(robot, Force(robot.task.m, 1e-3), fc, None, 1e-3, "force", spec))
+        if robot.is_redundant:
+            ns = Posture(robot.model, np.full(robot.nv, 10.0), np.full(robot.nv, 6.0), robot.neutral())
+            out.append(Controller(robot, law, fc, ns, 1e-3, "posture", spec))
+    finally:
+        SURFACES.pop("tanh_kernel_test", None)
+    return out
+
+
+@pytest.mark.parametrize("arm", ["two_link", "panda_pose"])
+def test_plugin_paths_give_the_same_bits_compiled_and_plain(arm, request, python_path):
+    robot = request.getfixturevalue(arm)
+    fast = _plugin_controllers(robot)
+    with python_path:
+        slow = _plugin_controllers(robot)
+    assert [c.step.kind for c in fast] == [c.step.kind for c in slow]
+    assert {"acceleration", "nrftc", "force"} <= {c.step.kind for c in fast}
+    rng = np.random.default_rng(23)
+    for a, b in zip(fast, slow):
+        assert a.step.compiled and not b.step.compiled
+        for q, v in _states(robot, 10, 6):
+            xd, xd_dot, xd_ddot = _reference(robot, q, rng)
+            f_ext = rng.standard_normal(robot.task.m)
+            t1 = a.compute(0.0, q, v, xd, xd_dot, xd_ddot, f_ext)
+            t2 = b.compute(0.0, q, v, xd, xd_dot, xd_ddot, f_ext)
+            assert np.all(np.isfinite(t1)) and t1.tobytes() == t2.tobytes(), a.name
+            assert a.last.Fx.tobytes() == b.last.Fx.tobytes()
