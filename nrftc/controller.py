@@ -234,11 +234,13 @@ class Controller:
         else:  # Jdot v: computeAllTerms left the bias accelerations
             a6, dJ6 = _gfca(model, data, fid, _LWA).vector, None
         status = step.run(J6, a6, dJ6, q, v, xd, self._rot, xd_dot, xd_ddot, f_ext)
-        if status != Status.OK:
-            self._failure(status, q, v, xd, xd_dot, xd_ddot, f_ext)
-        last, out = self.last, step.ws.out
-        last.sigma_min, last.regularized = float(out[0]), bool(out[1] > 0.0)
-        return step.ws.tau.copy()
+        if status:
+            self._failure(Status(status), q, v, xd, xd_dot, xd_ddot, f_ext)
+        ws = step.ws
+        smin, eps = ws.out[:2].tolist()
+        last = self.last
+        last.sigma_min, last.regularized = smin, eps > 0.0
+        return ws.tau.copy()
 
     def _failure(self, status: Status, q: Any, v: Any, xd: Any, xd_dot: Any, xd_ddot: Any, f_ext: Any) -> None:
         """Raise the error of a step's status (a non-finite input, a surface fault, a failed factorization)."""

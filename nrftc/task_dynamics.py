@@ -60,6 +60,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import TaskError
+from .task_error import task_error
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 _NAMED_TASKS = {"xy": ("x", "y"), "position": ("x", "y", "z"), "pose": AXES}
@@ -115,9 +116,13 @@ class Task:
             x: actual task coordinates (m,) [m], or ``pin.SE3`` for rotational tasks.
             xd: desired task coordinates of the same kind.
         """
-        if not self.rotational:
-            return np.asarray(x, dtype=float) - np.asarray(xd, dtype=float)
-        return pose_error(x, xd)[self.rows]
+        e = np.empty(self.m)
+        if not self.rotational:  # x holds the task coordinates already: rows 0..m-1 of them
+            x, xd = np.asarray(x, dtype=float), np.asarray(xd, dtype=float)
+            task_error(x, _NO_ROTATION, xd, _NO_ROTATION, np.arange(self.m), 0, e)
+        else:
+            task_error(x.translation, x.rotation, xd.translation, xd.rotation, self.rows, 1, e)
+        return e
 
     def as_target(self, position: np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray | pin.SE3:
         """Build a desired task value from a 3-D world position [m] and a rotation (3, 3).
@@ -133,11 +138,17 @@ class Task:
 
 
 def pose_error(x: pin.SE3, xd: pin.SE3) -> np.ndarray:
-    """6-D pose error ``[p - p_d, log3(R R_d^T)]`` [m, rad], world frame, shape (6,)."""
+    """6-D pose error ``[p - p_d, log3(R R_d^T)]`` [m, rad], world frame, shape (6,).
+
+    Computed by :func:`nrftc.task_error.task_error`, the one task-error helper.
+    """
     out = np.empty(6)
-    out[:3] = x.translation - xd.translation
-    out[3:] = pin.log3(x.rotation @ xd.rotation.T)
+    task_error(x.translation, x.rotation, xd.translation, xd.rotation, _ALL_ROWS, 1, out)
     return out
+
+
+_ALL_ROWS = np.arange(6)
+_NO_ROTATION = np.eye(3)
 
 
 def parse_task(spec: Any) -> Task:

@@ -270,9 +270,8 @@ def test_compute_converts_lists_and_check_can_be_skipped(two_link):
     q, v, xd, xd_dot, xd_ddot = _state(2)
     tau = checked.compute(0.0, q.tolist(), list(v), tuple(xd), xd_dot, xd_ddot)
     assert np.array_equal(tau, fast.compute(0.0, q, v, xd, xd_dot, xd_ddot))
-    big = np.array([1e200, 1e200])  # finite, but its square overflows: the fast sum re-checks entry-wise
-    with np.errstate(over="ignore"):
-        assert checked._checked(q, v, xd, xd_dot, big, None)[4] is big
+    big = np.array([1e200, 1e200])  # finite, though its square overflows: stage A checks entry by entry
+    checked.compute(0.0, q, v, xd, xd_dot, big)  # no InputError
     with pytest.raises(InputError, match="xd_ddot is not finite"):
         checked.compute(0.0, q, v, xd, xd_dot, np.array([np.nan, 1.0]))
 

@@ -453,3 +453,11 @@ def test_plugin_paths_give_the_same_bits_compiled_and_plain(arm, request, python
             t2 = b.compute(0.0, q, v, xd, xd_dot, xd_ddot, f_ext)
             assert np.all(np.isfinite(t1)) and t1.tobytes() == t2.tobytes(), a.name
             assert a.last.Fx.tobytes() == b.last.Fx.tobytes()
+
+
+def test_the_compiled_signature_tables_match_a_real_workspace(panda_pose):
+    c = nrftc.build_controller(panda_pose, {"law": "nrftc", "null_space": {"kp": 5.0}}, dt=1e-3)
+    ws = c.step.ws
+    assert len(S.WORKSPACE_NDIM) == len(S.Workspace._fields) and len(S.INPUTS_NDIM) == len(S.Inputs._fields)
+    assert tuple(a.ndim for a in ws) == S.WORKSPACE_NDIM
+    assert [a.dtype for a in ws[:2]] == [np.int64] * 2 and all(a.dtype == np.float64 for a in ws[2:])

@@ -1,7 +1,8 @@
 """Bit-identity of the shipped configs against stored fixtures (tools/regression_fixtures.py).
 
 Every field of ``metrics.json`` but ``wall_time`` and every array of every ``.npz`` log must
-equal what the fixture recorded. Regenerate the fixtures only on purpose, with
+equal what the fixture recorded, with the kernels on and off (``NRFTC_JIT=1`` and ``0``: both paths
+run the same stage functions, so one set of fixtures holds for both). Regenerate the fixtures only on purpose, with
 ``python tools/regression_fixtures.py --write``, and say why in the commit.
 """
 
@@ -13,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from nrftc import kernels
+
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("regression_fixtures", ROOT / "tools" / "regression_fixtures.py")
 assert _spec is not None and _spec.loader is not None
@@ -20,11 +23,22 @@ rf = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(rf)
 
 
+@pytest.fixture(params=["1", "0"], ids=["compiled", "plain"])
+def jit_mode(request, monkeypatch):
+    """Run with the kernels on (``NRFTC_JIT=1``) and off (``0``: the same stage functions in plain Python)."""
+    monkeypatch.setenv("NRFTC_JIT", request.param)
+    kernels.jit_enabled.cache_clear()
+    yield request.param
+    monkeypatch.delenv("NRFTC_JIT")
+    kernels.jit_enabled.cache_clear()
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("config", rf.CONFIGS)
-def test_shipped_config_is_bit_identical_to_its_fixture(config):
+def test_shipped_config_is_bit_identical_to_its_fixture(config, jit_mode):
     if why := rf.version_mismatch():  # last bits are defined only for the libraries they were recorded with
         pytest.skip(f"fixtures {why}; CI installs the recorded ones (.ci/constraints.txt)")
+    assert kernels.jit_enabled() == (jit_mode == "1")
     stored = json.loads((rf.FIXTURES / f"{config}.json").read_text())
     assert rf.diff(stored, rf.fingerprint(config)) == []
 

@@ -193,7 +193,9 @@ class StagedStep:
         self._dj_none = np.zeros((6, nv))
         self._xR_none = np.eye(3)
         self._fn = _stage_functions(self.compiled)
-        self._entry = {"nrftc": self._fn["run_control_step"], "lsmc": self._fn["run_lsmc_step"]}.get(kind)
+        entry = {"nrftc": self._fn["run_control_step"], "lsmc": self._fn["run_lsmc_step"]}.get(kind)
+        # the whole step in one call: a built-in law, force compensation and null-space term
+        self._single = entry if not self._python_ff and I[S.I_NULL] != S.NULL_GIVEN else None
 
     def set_check(self, on: bool) -> None:
         """Turn stage A's finiteness check of the inputs on or off."""
@@ -205,8 +207,8 @@ class StagedStep:
 
     def run(
         self, J6: Any, a6: Any, dJ6: Any, q: Any, v: Any, xd: Any, rotational: bool, xd_dot: Any, xd_ddot: Any, f: Any
-    ) -> S.Status:
-        """One step after Pinocchio's calls: tau into ``ws.tau``; returns the status (OK, or why not).
+    ) -> int:
+        """One step after Pinocchio's calls: tau into ``ws.tau``; returns the status, an int of :class:`Status`.
 
         Args:
             J6, a6, dJ6: see :class:`~nrftc.kernels.stages.Inputs` (a6 or dJ6 may be None when not read).
@@ -226,31 +228,19 @@ class StagedStep:
             fk, wt = f, self._wt_f
         if not self._euclidean:
             self.ws.null[2] = pin.difference(self._model, q, self._ns.posture)
-        it: tuple[Any, ...] = (
-            J6,
-            _ZERO6 if a6 is None else a6,
-            self._dj_none if dJ6 is None else dJ6,
-            q,
-            v,
-            xp,
-            xR,
-            xd_dot,
-            xd_ddot,
-            fk,
-        )
+        it: tuple[Any, ...] = (J6, _ZERO6 if a6 is None else a6, self._dj_none if dJ6 is None else dJ6, q, v, xp, xR,
+                               xd_dot, xd_ddot, fk)  # fmt: skip
+        single = self._single
         try:
-            return S.Status(self._call(wt, it, f))
+            return single(wt, it) if single is not None else self._staged(wt, it, f)
         except TypeError:  # a read-only array (the compiled code takes writable ones): run on copies
             if not self.compiled:
                 raise
             it = (*it[:3], *(np.array(x) for x in it[3:]))
-            return S.Status(self._call(wt, it, f))
+            return single(wt, it) if single is not None else self._staged(wt, it, f)
 
-    def _call(self, wt: tuple, it: tuple, f: Any) -> int:
-        """The stages for this law: one call for the built-ins, the plug-in's Python between the stages otherwise."""
-        entry = self._entry
-        if entry is not None and not self._python_ff and self.ws.settings[S.I_NULL] != S.NULL_GIVEN:
-            return int(entry(wt, it))
+    def _staged(self, wt: tuple, it: tuple, f: Any) -> int:
+        """The stages one by one, with the plug-in's Python between them."""
         fn = self._fn
         status = int(fn["run_stage_a"](wt, it))
         if status != S.Status.OK:

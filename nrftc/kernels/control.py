@@ -14,13 +14,37 @@ numba's cache); import it only after :func:`~nrftc.kernels.jit.jit_enabled` said
 from __future__ import annotations
 
 import inspect
+from typing import Any
 
 from . import stages
 from .jit import drop_stale_cache, twins
 
 # the cached kernels compile these files' functions in: an edit to any of them must discard the cache too
 drop_stale_cache(__file__, sorted({inspect.getfile(f) for f in stages.FUNCTIONS}))
-_compiled = twins(stages.FUNCTIONS, inline=stages.INLINE)
+
+
+def _signatures() -> dict[str, Any]:
+    """One numba signature per entry point: every array of any layout (``A``), writable, as the single kernel had."""
+    from numba import types as nt
+
+    def arrays(ndims: tuple[int, ...], ints: int = 0) -> Any:
+        return nt.Tuple([nt.Array(nt.int64 if i < ints else nt.float64, n, "A") for i, n in enumerate(ndims)])
+
+    ws = arrays(stages.WORKSPACE_NDIM, ints=2)  # settings and rows are int64
+    it = arrays(stages.INPUTS_NDIM)
+    return {
+        "run_control_step": nt.int64(ws, it),
+        "run_lsmc_step": nt.int64(ws, it),
+        "run_stage_a": nt.int64(ws, it),
+        "run_law_axes": nt.int64(ws, it),
+        "run_explicit_terms": nt.none(ws, it, nt.boolean),
+        "run_lsmc_axes": nt.none(ws, it),
+        "run_task_force": nt.none(ws),
+        "run_stage_c": nt.none(ws, it),
+    }
+
+
+_compiled = twins(stages.FUNCTIONS, inline=stages.INLINE, signatures=_signatures())
 
 log3 = _compiled["log3"]
 task_error = _compiled["task_error"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import os
-from collections.abc import Callable, Collection, Iterable, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -75,7 +75,11 @@ def drop_stale_cache(module_file: str, sources: Iterable[str]) -> bool:
     return True
 
 
-def twins(functions: Sequence[Callable[..., Any]], inline: Collection[Callable[..., Any]] = ()) -> dict[str, Any]:
+def twins(
+    functions: Sequence[Callable[..., Any]],
+    inline: Collection[Callable[..., Any]] = (),
+    signatures: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """Compile plain-Python functions so that, where one calls another of the set, the compiled one calls the compiled.
 
     Each function gets a twin with the same code object (``twin.py_func.__code__ is f.__code__``) whose globals
@@ -88,21 +92,29 @@ def twins(functions: Sequence[Callable[..., Any]], inline: Collection[Callable[.
     Args:
         functions: the functions (distinct ``__name__``), callees and callers alike, in any order.
         inline: those of them numba inlines into their callers (``inline="always"``: small per-axis helpers).
+        signatures: ``__name__`` -> the one numba signature of an entry point (compiled, or loaded from the
+            cache, now; a call with other types raises TypeError instead of compiling another version).
 
     Returns:
-        ``__name__`` -> the compiled dispatcher (lazy: compiled, or loaded from the cache, on the first call).
+        ``__name__`` -> the compiled dispatcher (lazy where no signature is given: compiled on the first call).
     """
     import types
 
+    signatures = signatures or {}
     copies: dict[int, dict[str, Any]] = {}
+    made: list[tuple[str, Any]] = []
     out: dict[str, Any] = {}
     for f in functions:
         g = copies.setdefault(id(f.__globals__), dict(f.__globals__))
         twin = types.FunctionType(f.__code__, g, f.__name__, f.__defaults__, f.__closure__)
         twin.__qualname__, twin.__module__, twin.__doc__ = f.__qualname__, f.__module__, f.__doc__
         out[f.__name__] = njit(**({"inline": "always"} if f in inline else {}))(twin)
+        made.append((f.__name__, twin))
     for g in copies.values():
         for f in functions:
             if g.get(f.__name__) is f:
                 g[f.__name__] = out[f.__name__]
+    for name, twin in made:  # the entry points with a signature: compiled (or loaded) now, once the callees exist
+        if name in signatures:
+            out[name] = njit(signatures[name])(twin)
     return out

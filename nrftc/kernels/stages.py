@@ -159,6 +159,12 @@ class Inputs(NamedTuple):
     f: np.ndarray
 
 
+#: the number of dimensions of each :class:`Workspace` field, in order (the compiled signature reads it)
+WORKSPACE_NDIM = (1, 1, 1, 2, 2, 1, 2, 2, 2, 1, 2, 1, 2, 2, 1, 2, 2, 2, 1, 2, 1, 2, 2, 1, 1)
+#: the number of dimensions of each :class:`Inputs` field, in order
+INPUTS_NDIM = (2, 1, 2, 1, 1, 1, 2, 1, 1, 1)
+
+
 def surface_axis(kind: int, e: float, d: float, c: np.ndarray) -> tuple[float, float, float, float]:
     """The built-in surface ``kind`` (index into :data:`SURFACE_AXES`) on one axis: ``(s, a_eq, g, fault)``."""
     if kind == 0:
@@ -571,5 +577,24 @@ FUNCTIONS = (
     run_task_force,
     run_stage_c,
 )
-#: the small per-axis functions numba inlines into their callers (as the single-kernel step did)
-INLINE = (*SURFACE_AXES, *ROBUST_AXES, *LAW_AXES, surface_axis, robust_axis)
+#: the functions numba inlines into their callers: the small per-axis ones (as the single-kernel step did) and
+#: every one that takes the workspace record (passing 25 arrays by value to a call costs more than the stage)
+INLINE = (
+    *SURFACE_AXES,
+    *ROBUST_AXES,
+    *LAW_AXES,
+    surface_axis,
+    robust_axis,
+    inputs_finite,
+    begin,
+    factor,
+    stage_a,
+    law_axes,
+    task_force,
+    explicit_terms,
+    coriolis_terms,
+    lsmc_axes,
+    stage_c,
+    control_step,
+    lsmc_step,
+)

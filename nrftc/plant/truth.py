@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..task_dynamics import pose_error
+from ..task_error import task_error
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -27,6 +27,8 @@ class TaskTruth:
         self.fid = frame_id
         self.rows = task.index
         self.rotational = task.rotational
+        self._rows = np.asarray(task.rows, dtype=np.int64)
+        self._eye = np.eye(3)
 
     def evaluate(
         self, q: np.ndarray, v: np.ndarray, xd: Any, xd_dot: np.ndarray
@@ -40,10 +42,11 @@ class TaskTruth:
         pin.forwardKinematics(model, data, q, v)
         pl = pin.updateFramePlacement(model, data, fid)
         twist = pin.getFrameVelocity(model, data, fid, LWA).vector
+        e = np.empty(len(self._rows))
         if self.rotational:
-            e = pose_error(pl, xd)[self.rows]
+            task_error(pl.translation, pl.rotation, xd.translation, xd.rotation, self._rows, 1, e)
         else:
-            e = pl.translation[self.rows] - xd
+            task_error(pl.translation, self._eye, xd, self._eye, self._rows, 0, e)
         return pl.copy(), e, twist[self.rows] - xd_dot
 
 
