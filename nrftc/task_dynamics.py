@@ -117,11 +117,13 @@ class Task:
             xd: desired task coordinates of the same kind.
         """
         e = np.empty(self.m)
-        if not self.rotational:  # x holds the task coordinates already: rows 0..m-1 of them
-            x, xd = np.asarray(x, dtype=float), np.asarray(xd, dtype=float)
-            task_error(x, _NO_ROTATION, xd, _NO_ROTATION, np.arange(self.m), 0, e)
-        else:
+        if isinstance(x, pin.SE3) and isinstance(xd, pin.SE3) and self.rotational:
             task_error(x.translation, x.rotation, xd.translation, xd.rotation, self.rows, 1, e)
+        elif self.rotational:
+            raise TaskError(f"task {list(self.axes)} has rotational axes: x and xd must be pin.SE3")
+        else:  # x holds the task coordinates already: rows 0..m-1 of them
+            xa, xda = np.asarray(x, dtype=float), np.asarray(xd, dtype=float)
+            task_error(xa, _NO_ROTATION, xda, _NO_ROTATION, np.arange(self.m), 0, e)
         return e
 
     def as_target(self, position: np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray | pin.SE3:
