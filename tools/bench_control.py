@@ -147,15 +147,15 @@ def states(robot, q0, n, seed=0):
 def breakdown(name, ctrl, tight, q, v, xd, z, n) -> None:
     """Print the thread CPU time [us] of the pieces of one ``ctrl.compute`` at one state (each run n times).
 
-    On the compiled path: the whole step, its four Pinocchio calls, the kernel call alone (with the
-    arguments of that state) and, by difference, the Python around them; then the plain-Python path's
-    step (``NRFTC_JIT=0``) and its main pieces, for comparison.
+    The whole step, its four Pinocchio calls, the staged step alone (``ctrl.step.run`` with the arguments of
+    that state) and, by difference, the Python around them; then the same controller with ``NRFTC_JIT=0``
+    (the same stage functions in plain Python), for comparison.
     """
     import os
 
     from nrftc import kernels
 
-    model, data, fid = ctrl.terms.model, ctrl.terms.data, ctrl.terms.frame_id
+    model, data, fid = ctrl.robot.model, ctrl.data, ctrl.robot.ee_frame_id
     pieces = {
         "ctrl.compute (whole step)": lambda: ctrl.compute(0.0, q, v, xd, z, z),
         "tight step (comparator)": lambda: tight(q, v, xd, z, z),
@@ -168,13 +168,11 @@ def breakdown(name, ctrl, tight, q, v, xd, z, n) -> None:
         pin.getFrameClassicalAcceleration(model, data, fid, LWA)
 
     pieces["  Pinocchio calls (4)"] = pin_calls
-    k = ctrl.compiled
-    if k is not None:
-        pin_calls()
-        J6 = pin.getFrameJacobian(model, data, fid, LWA)
-        a6 = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
-        xp, xR = (xd.translation, xd.rotation) if ctrl.robot.task.rotational else (xd, k.xR_none)
-        pieces["  the kernel call (control_step)"] = lambda: k.kernel(J6, a6, q, v, xp, xR, z, z, z, *k.fixed_f)
+    step, rot = ctrl.step, ctrl.robot.task.rotational
+    pin_calls()
+    J6 = pin.getFrameJacobian(model, data, fid, LWA)
+    a6 = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
+    pieces["  the staged step (control_step)"] = lambda: step.run(J6, a6, None, q, v, xd, rot, z, z, z)
     os.environ["NRFTC_JIT"] = "0"
     kernels.jit_enabled.cache_clear()
     try:
@@ -182,23 +180,7 @@ def breakdown(name, ctrl, tight, q, v, xd, z, n) -> None:
     finally:
         del os.environ["NRFTC_JIT"]
         kernels.jit_enabled.cache_clear()
-    ct = py.terms.update(q, v)
-    pl = ct.placement
-    if ctrl.robot.task.rotational:
-        e = (pl.translation - xd.translation).tolist() + pin.log3(pl.rotation @ xd.rotation.T).tolist()
-    else:
-        e = (pl.translation[ctrl.robot.task.index] - xd).tolist()
-    ed, zl = (ct.J @ v).tolist(), z.tolist()
-    law = py.law
-    a, _ = law.acceleration(e, ed, zl, zl)
-    pieces.update(
-        {
-            "plain-Python path (NRFTC_JIT=0)": lambda: py.compute(0.0, q, v, xd, z, z),
-            "  CoreTerms.update": lambda: ct.update(q, v),
-            "  law.acceleration": lambda: law.acceleration(e, ed, zl, zl),
-            "  CoreTerms.task_force": lambda: ct.task_force(a),
-        }
-    )
+    pieces["plain-Python stages (NRFTC_JIT=0)"] = lambda: py.compute(0.0, q, v, xd, z, z)
     print(f"-- {name}: CPU time per call [us] (time.thread_time, median of 5 x {n} calls)")
     got = {}
     for label, fn in pieces.items():
@@ -210,7 +192,7 @@ def breakdown(name, ctrl, tight, q, v, xd, z, n) -> None:
             runs.append((time.thread_time() - t0) / n * 1e6)
         got[label] = statistics.median(runs)
         print(f"   {got[label]:7.2f}  {label}")
-        if label == "  the kernel call (control_step)":
+        if label == "  the staged step (control_step)":
             rest = got["ctrl.compute (whole step)"] - got["  Pinocchio calls (4)"] - got[label]
             print(f"   {rest:7.2f}    the rest: argument checks, Python around the calls (by difference)")
 

@@ -1,19 +1,21 @@
 """Compiled kernels (numba) for the per-step hot paths: the control step and the plant step.
 
-The built-in plug-ins write their per-axis math once, as plain Python functions of floats in
-the subset numba compiles (see e.g. :func:`nrftc.surfaces.nfts.nfts_axis`); the plain-Python
-path calls those functions directly, and the kernels here compile the same functions into one
-step. A plug-in without such a function (a user's) runs on the plain-Python path.
+The control step is written once, in stages, in plain Python (:mod:`nrftc.kernels.stages`, with the
+built-ins' per-axis ``AXIS`` functions such as :func:`nrftc.surfaces.nfts.nfts_axis` and the task error of
+:mod:`nrftc.task_error`); :mod:`nrftc.kernels.control` compiles those very functions, and ``NRFTC_JIT=0``
+runs them as they are (:mod:`nrftc.kernels.binding` picks one per controller), so both give the same bits.
+A plug-in's own Python runs between the stages.
 
-Compilation happens once per machine and is cached on disk (numba's ``cache=True``: next to
-the module in ``__pycache__``, or numba's user cache when the package folder is read-only);
-later processes load the cached machine code. numba keys a cache on the kernel module's own file, so a
-kernel module calls :func:`drop_stale_cache` with the files whose functions it compiles in (the plug-ins'
-``AXIS`` functions): an edit there discards the cache too. ``NRFTC_JIT=0`` in the environment turns every
-kernel off (plain Python everywhere), for debugging or a platform numba does not support.
+Compilation happens once per machine and is cached on disk (numba's ``cache=True``: next to the module in
+``__pycache__``, or numba's user cache when the package folder is read-only); later processes load the
+cached machine code. numba keys a cache on the kernel module's own file, so a kernel module calls
+:func:`drop_stale_cache` with the files whose functions it compiles in: an edit there discards the cache
+too. ``NRFTC_JIT=0`` in the environment turns every kernel off (plain Python everywhere), for debugging or a
+platform numba does not support. The numba helpers are in :mod:`nrftc.kernels.jit` (the kernel modules import
+that, not this package, which imports them back in :func:`warm`).
 
-numba is imported only here and only when a kernel is first needed, so ``import nrftc`` and
-``nrftc --help`` never pay for it.
+numba is imported only when a kernel is first needed, so ``import nrftc`` and ``nrftc --help`` never pay
+for it.
 """
 
 from __future__ import annotations

@@ -170,8 +170,8 @@ class AccelerationLaw(ControlLaw):
     r"""A law of the computed-torque form ``Fx = Dx a + hx``: it commands a task acceleration a.
 
     Subclasses implement :meth:`acceleration` on plain floats; :meth:`force` follows from it.
-    The controller calls :meth:`acceleration` directly and applies ``Dx`` through the
-    factorization of ``Lambda^-1`` (:meth:`~nrftc.task_dynamics.CoreTerms.task_force`), so
+    The controller calls :meth:`acceleration` between the stages of its step and applies ``Dx``
+    through the factorization of ``Lambda^-1`` (:func:`nrftc.kernels.stages.task_force`), so
     ``Dx`` and ``hx`` are never formed. NRFTC, NTSMC and FTSMC are of this form (eqs. 15-16).
     """
 
