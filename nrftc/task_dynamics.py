@@ -42,10 +42,11 @@ Near a singularity (smallest singular value of ``J`` below
 zero at the threshold (continuous) and bounds ``Dx`` at the singularity. The
 record is flagged ``regularized`` and never holds NaN or inf.
 
-Two ways in: :class:`CoreTerms`, created once per control loop and refilled in
-place by ``update(q, v)`` each step (what the controller uses), and
-:func:`compute` / ``Robot.task_dynamics(q, v)``, which return a frozen
-:class:`TaskDynamics` snapshot with every term (allocating; for tests and users).
+This module is the readable NumPy reference of these terms: :class:`CoreTerms`, refilled
+in place by ``update(q, v)``, and :func:`compute` / ``Robot.task_dynamics(q, v)``, which
+return a frozen :class:`TaskDynamics` snapshot with every term (allocating; for tests and
+users). The controller computes them in its staged step (:mod:`nrftc.kernels.stages`,
+hand-written loops, compiled or not) and the tests compare the two, to rounding.
 """
 
 from __future__ import annotations
@@ -267,18 +268,16 @@ def _rows_len(rows: slice | np.ndarray) -> int:
 class CoreTerms:
     r"""The per-step operational-space terms, one record filled in place by :meth:`update`.
 
-    Create it once per control loop (a controller owns one); each :meth:`update` call
-    recomputes the terms at (q, v) into the same object, building no record. It is the
-    fast path behind :class:`~nrftc.controller.Controller` and :func:`compute`; use
-    :meth:`Robot.task_dynamics <nrftc.robot.Robot.task_dynamics>` for a frozen snapshot.
+    Each :meth:`update` call recomputes the terms at (q, v) into the same object with NumPy,
+    Eigen and Pinocchio: the readable reference behind :func:`compute` (and
+    :meth:`Robot.task_dynamics <nrftc.robot.Robot.task_dynamics>`, a frozen snapshot) that the
+    tests compare the controller's staged step (:mod:`nrftc.kernels.stages`) against, to rounding.
 
     One ``computeAllTerms`` pass gives D, ``C v + G``, J and the frame's classical
     acceleration at zero joint acceleration (``Jdot v``). In the general form the task
     inertia is kept factored: :meth:`update` solves ``X = D^-1 J^T`` and Cholesky-factors
-    ``Lambda^-1 = J X`` (eq. 5; damped below ``sigma_threshold``, see the module doc), and
-    :meth:`task_force` / :meth:`null_space_force` apply ``Dx = Lambda`` by triangular
-    solves. ``Dx``, ``Jbar`` and ``hx`` are formed only when read (then cached until the
-    next update), so a law that only needs ``Dx a + hx`` never forms them.
+    ``Lambda^-1 = J X`` (eq. 5; damped below ``sigma_threshold``, see the module doc).
+    ``Dx``, ``Jbar`` and ``hx`` are formed only when read (then cached until the next update).
 
     A square, non-singular J uses the paper's forms (after eq. 6) when ``with_cx`` or
     ``square_form`` (they need J^-1 anyway), the general ones otherwise; both agree to
@@ -446,31 +445,6 @@ class CoreTerms:
         if hx is None:
             hx = self._hx = self.Dx @ self.h_acc
         return hx
-
-    def task_force(self, a: Any) -> np.ndarray:
-        """``Fx = Dx a + hx = Dx (a + h_acc)`` (m,) [N, N m] for a task acceleration a (m,) [m/s^2, rad/s^2].
-
-        General form: one Cholesky solve with ``Lambda^-1`` (the factor is kept for the step's
-        other solves); ``Dx`` is not formed.
-
-        Args:
-            a: the commanded task acceleration, a sequence of m floats or an array (m,).
-        """
-        if self._explicit:
-            return self.Dx @ np.asarray(a, dtype=float) + self.hx
-        # a + (J D^-1 nle - Jdot v), entry by entry in plain floats
-        rhs = self.MiJT.T @ self.nle - self.Jdot_v
-        rhs += a
-        return self._factor().solve(rhs).reshape(self.m)  # eigenpy gives a 1-vector as (1, 1)
-
-    def null_space_force(self, tau0: np.ndarray) -> np.ndarray:
-        """``Jbar^T tau0 = Dx J D^-1 tau0`` (m,): the task part of a joint torque tau0 (nv,) [N m].
-
-        ``(I - J^T Jbar^T) tau0 = tau0 - J^T (Jbar^T tau0)`` is what of tau0 leaves the task alone.
-        """
-        if self._explicit:
-            return self.Jbar.T @ tau0
-        return self._factor().solve(self.MiJT.T @ tau0).reshape(self.m)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> CoreTerms:
         """Recompute every term at (q, v) into this record.
