@@ -331,8 +331,9 @@ def test_stale_cache_is_dropped_when_a_compiled_in_source_changes(tmp_path):
     (cache / "kern.step-3.py311.nbi").write_text("index")
     (cache / "kern.step-3.py311.1.nbc").write_text("code")
     (cache / "other.step-3.py311.nbi").write_text("another module's")
+    (cache / "axis.f-1.py311.nbi").write_text("a compiled-in function's own cache")
     assert not kernels.drop_stale_cache(str(mod), [str(dep)])  # unchanged: the cache stays
-    assert (cache / "kern.step-3.py311.nbi").exists()
+    assert (cache / "kern.step-3.py311.nbi").exists() and (cache / "axis.f-1.py311.nbi").exists()
     dep.write_text("def f(): return 2\n")  # the compiled-in function changed: the module's cache goes
     assert kernels.drop_stale_cache(str(mod), [str(dep)])
     assert sorted(p.name for p in cache.iterdir()) == ["kern.sources.sha256", "other.step-3.py311.nbi"]

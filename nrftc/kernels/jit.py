@@ -39,13 +39,14 @@ def njit(*args: Any, **kwargs: Any) -> Any:
 
 
 def drop_stale_cache(module_file: str, sources: Iterable[str]) -> bool:
-    """Delete the numba cache of the kernel module ``module_file`` if it or any of ``sources`` changed.
+    """Delete the numba caches of the kernel module ``module_file`` and of ``sources`` if any of them changed.
 
     numba invalidates a cached function when the file that defines it changes, but not when a function
     it compiled in from another file does; this keeps a SHA-256 of all of them beside the cache
-    (``__pycache__/<module>.sources.sha256``) and removes the module's ``.nbi``/``.nbc`` files when it
-    differs. A read-only package folder is left alone (numba then caches in its user folder, and a
-    reinstall that changes the sources also changes the module's own file).
+    (``__pycache__/<module>.sources.sha256``) and removes the ``.nbi``/``.nbc`` files of the module and of
+    every source (a function compiled by :func:`twins` is cached under its own file) when it differs. A
+    read-only package folder is left alone (numba then caches in its user folder, and a reinstall that
+    changes the sources also changes the module's own file).
 
     Args:
         module_file: the kernel module's ``__file__``.
@@ -55,8 +56,9 @@ def drop_stale_cache(module_file: str, sources: Iterable[str]) -> bool:
         True if a stale cache was removed (or there was none and a stamp was written).
     """
     here = Path(module_file)
+    srcs = sorted(set(sources))
     digest = hashlib.sha256()
-    for src in (str(here), *sorted(set(sources))):
+    for src in (str(here), *srcs):
         digest.update(src.encode() + b"\0" + Path(src).read_bytes())
     folder = here.parent / "__pycache__"
     stamp = folder / f"{here.stem}.sources.sha256"
@@ -67,8 +69,9 @@ def drop_stale_cache(module_file: str, sources: Iterable[str]) -> bool:
         pass
     try:
         folder.mkdir(exist_ok=True)
-        for old in folder.glob(f"{here.stem}.*.nb[ic]"):
-            old.unlink()
+        for path in (here, *map(Path, srcs)):
+            for old in (path.parent / "__pycache__").glob(f"{path.stem}.*.nb[ic]"):
+                old.unlink()
         stamp.write_text(digest.hexdigest())
     except OSError:  # pragma: no cover - a read-only install
         return False
