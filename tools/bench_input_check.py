@@ -3,9 +3,9 @@
 
 For each arm: ``compute`` with the check and without (``ctrl.check_inputs`` toggled, rounds interleaved),
 median per call over the rounds, on the states and reference ``tools/bench_control.py`` uses; the check's
-cost is the difference. On the compiled path the finiteness check runs inside the kernel (the argument
-types and shapes are always checked: the kernel reads only that layout); on the plain-Python path
-(``NRFTC_JIT=0``) it is ``ctrl._checked``, also timed alone there.
+cost is the difference. The finiteness check runs in stage A of the step (:mod:`nrftc.kernels.stages`),
+compiled or, with ``NRFTC_JIT=0``, the same function in plain Python; the argument types and shapes are
+always checked (the stages read only that layout).
 
 Usage::
 
@@ -38,7 +38,6 @@ def main() -> int:
         qs, vs, xd, z = states(ctrl.robot, q0, args.steps)
         on: list[float] = []
         off: list[float] = []
-        alone: list[float] = []
         for _ in range(args.rounds):
             for flag, acc in ((True, on), (False, off)):
                 ctrl.check_inputs = flag
@@ -47,14 +46,9 @@ def main() -> int:
                 for k in range(args.steps):
                     ctrl.compute(0.0, qs[k], vs[k], xd, z, z)
                 acc.append((time.perf_counter() - t0) / args.steps * 1e6)
-            if ctrl.compiled is None:
-                t0 = time.perf_counter()
-                for k in range(args.steps):
-                    ctrl._checked(qs[k], vs[k], xd, z, z, None)
-                alone.append((time.perf_counter() - t0) / args.steps * 1e6)
         a, b = statistics.median(on), statistics.median(off)
-        c = statistics.median(alone) if alone else a - b
-        path = "python" if ctrl.compiled is None else "compiled"
+        c = a - b
+        path = "compiled" if ctrl.step.compiled else "python"
         print(f"{name:<10} {path:<8} {a:>13.2f} {b:>15.2f} {c:>11.2f} {c / b:>6.1%}")
     print(f"(median of {args.rounds} rounds x {args.steps} steps)")
     return 0
