@@ -1,4 +1,9 @@
-"""Build a controller from a spec and run it in a control loop: ``tau = ctrl.compute(...)``."""
+"""Build a controller from a spec and run it in a control loop: ``tau = ctrl.compute(...)``.
+
+One job per class: :class:`StepInputs` checks the arguments, :class:`Controller` makes Pinocchio's calls and
+hands the rest to its staged step (:class:`~nrftc.kernels.binding.StagedStep`), :func:`build_controller`
+resolves a spec.
+"""
 
 from __future__ import annotations
 
@@ -41,8 +46,8 @@ class StepInfo:
         e, edot: task error and rate (m,); s: sliding variable (m,); Fx: task force incl. Ff (m,) [N].
         sigma_min: smallest singular value of J; regularized: True if the inverse was damped.
 
-    The arrays may be buffers that the next call overwrites (on the compiled path they are): copy what
-    must outlive the call.
+    The arrays are views into the step's workspace (rows of ``Workspace.rec``), overwritten by the next
+    call on both paths: copy what must outlive the call.
     """
 
     e: np.ndarray

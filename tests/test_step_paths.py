@@ -14,11 +14,20 @@ import pytest
 
 import nrftc
 from nrftc import kernels
+from nrftc.safe_yaml import load_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted(p.stem for p in (ROOT / "configs").glob("*.yaml"))
-#: long enough for every controller to leave the start transient and (where a config has one) to meet its push
+#: a short run; a human force that would start later starts within it (the sensed force reaches the step)
 SHORT = ["sim.T=0.6"]
+FORCE_ON = "human_force.t_on=0.3"
+
+
+def overrides(config: str) -> list[str]:
+    """The shortening ``--set`` overrides of a shipped config."""
+    spec = load_file(ROOT / "configs" / f"{config}.yaml")
+    force = spec.get("human_force") or {}
+    return [*SHORT, *([FORCE_ON] if isinstance(force, dict) and "t_on" in force else [])]
 
 
 def _run(config: str, out: Path, jit: bool, monkeypatch: pytest.MonkeyPatch) -> dict[str, dict[str, np.ndarray]]:
@@ -27,8 +36,9 @@ def _run(config: str, out: Path, jit: bool, monkeypatch: pytest.MonkeyPatch) -> 
     kernels.jit_enabled.cache_clear()
     try:
         res = nrftc.run_experiment(
-            ROOT / "configs" / f"{config}.yaml", out, overrides=SHORT, html=False, figures=False, progress=False
-        )
+            ROOT / "configs" / f"{config}.yaml", out, overrides=overrides(config), html=False, figures=False,
+            progress=False,
+        )  # fmt: skip
     finally:
         monkeypatch.delenv("NRFTC_JIT")
         kernels.jit_enabled.cache_clear()
@@ -39,8 +49,9 @@ def _run(config: str, out: Path, jit: bool, monkeypatch: pytest.MonkeyPatch) -> 
     return logs
 
 
-def test_every_shipped_config_is_found():
+def test_every_shipped_config_is_found_and_meets_its_human_force():
     assert {"paper_table2", "paper_realistic", "panda_figure8", "ur5_circle_pose"} <= set(CONFIGS)
+    assert FORCE_ON in overrides("paper_table2") and FORCE_ON not in overrides("two_link_singular")
 
 
 @pytest.mark.slow
@@ -49,6 +60,8 @@ def test_a_shipped_config_gives_the_same_logs_compiled_and_plain(config, tmp_pat
     fast = _run(config, tmp_path / "jit1", True, monkeypatch)
     plain = _run(config, tmp_path / "jit0", False, monkeypatch)
     assert fast and sorted(fast) == sorted(plain)
+    if FORCE_ON in overrides(config):  # the sensed force reached the step
+        assert any(np.any(log["f"] != 0.0) for log in fast.values())
     differ = []
     for name in fast:
         assert sorted(fast[name]) == sorted(plain[name]), name
