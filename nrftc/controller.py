@@ -184,6 +184,7 @@ class Controller:
         e, edot, s, Fx = ws.rec
         self.last = StepInfo(e, edot, s, Fx)
         self._rot = robot.task.rotational
+        self._model, self._fid = robot.model, robot.ee_frame_id
 
     @property
     def check_inputs(self) -> bool:
@@ -229,7 +230,7 @@ class Controller:
             # convert (lists, other dtypes) or raise naming the argument; the stages read only this layout
             q, v, xd, xd_dot, xd_ddot, f_ext = self._inputs.converted(q, v, xd, xd_dot, xd_ddot, f_ext)
         step = self.step
-        model, data, fid = self.robot.model, self.data, self.robot.ee_frame_id
+        model, data, fid = self._model, self.data, self._fid
         _cat(model, data, q, v)  # D, C v + G, joint Jacobians, and the bias accelerations (zero joint acceleration)
         _ufp(model, data, fid)
         J6 = _gfj(model, data, fid, _LWA)
@@ -242,7 +243,7 @@ class Controller:
         if status:
             self._failure(Status(status), q, v, xd, xd_dot, xd_ddot, f_ext)
         ws = step.ws
-        smin, eps = ws.out[:2].tolist()
+        smin, eps, _, _ = ws.out.tolist()
         last = self.last
         last.sigma_min, last.regularized = smin, eps > 0.0
         return ws.tau.copy()
