@@ -24,7 +24,9 @@ drop_stale_cache(__file__, sorted({inspect.getfile(f) for f in stages.FUNCTIONS}
 
 
 def _signatures() -> dict[str, Any]:
-    """One numba signature per entry point: every array of any layout (``A``), writable, as the single kernel had."""
+    """The numba signature of the built-ins' one-call steps: every array of any layout (``A``), writable, as the
+    single kernel had. They are compiled (or loaded) when this module is imported; the stage-by-stage entry
+    points of a plug-in's step compile on their first call (then cached too)."""
     from numba import types as nt
 
     def arrays(ndims: tuple[int, ...], ints: int = 0) -> Any:
@@ -32,16 +34,7 @@ def _signatures() -> dict[str, Any]:
 
     ws = arrays(stages.WORKSPACE_NDIM, ints=2)  # settings and rows are int64
     it = arrays(stages.INPUTS_NDIM)
-    return {
-        "run_control_step": nt.int64(ws, it),
-        "run_lsmc_step": nt.int64(ws, it),
-        "run_stage_a": nt.int64(ws, it),
-        "run_law_axes": nt.int64(ws, it),
-        "run_explicit_terms": nt.none(ws, it, nt.boolean),
-        "run_lsmc_axes": nt.none(ws, it),
-        "run_task_force": nt.none(ws),
-        "run_stage_c": nt.none(ws, it),
-    }
+    return {"run_control_step": nt.int64(ws, it), "run_lsmc_step": nt.int64(ws, it)}
 
 
 _compiled = twins(stages.FUNCTIONS, inline=stages.INLINE, signatures=_signatures())
