@@ -57,6 +57,9 @@ def test_every_shipped_config_is_found_and_meets_its_human_force():
 @pytest.mark.slow
 @pytest.mark.parametrize("config", CONFIGS)
 def test_a_shipped_config_gives_the_same_logs_compiled_and_plain(config, tmp_path, monkeypatch):
+    plant = load_file(ROOT / "configs" / f"{config}.yaml").get("plant") or {}
+    if isinstance(plant, dict) and plant.get("engine") == "mujoco":
+        pytest.importorskip("mujoco")  # in the test extras; an install without it skips only these configs
     fast = _run(config, tmp_path / "jit1", True, monkeypatch)
     plain = _run(config, tmp_path / "jit0", False, monkeypatch)
     assert fast and sorted(fast) == sorted(plain)
