@@ -12,8 +12,8 @@ per controller: settings, the parts' constants, live views into ``pin.Data``, th
 * **the per-axis law**: :func:`law_axes` for a law of the computed-torque form built from built-in parts
   (the surface's and the robust term's ``AXIS`` functions, eqs. 9-12 and 17, 26, 27, 29, then the law's
   ``a = xd_ddot + a_eq + u``, eqs. 15-16), or :func:`lsmc_axes` (eq. 32) after :func:`explicit_terms`
-  (``Dx``, ``Jbar``, ``Cx``, ``h``), or a plug-in's Python between the stages
-  (:class:`~nrftc.kernels.binding.StagedStep`);
+  (``Dx``, ``h_acc``, ``hx``) and :func:`coriolis_terms` (``Jbar``, ``Cx``), or a plug-in's Python between
+  the stages (:class:`~nrftc.kernels.binding.StagedStep`);
 * **stage C**: :func:`task_force` (``Fx = Dx (a + J D^-1 (C v + G) - Jdot v)`` by the kept factor), then
   :func:`stage_c` (``Ff = a_f + b_f f``, eq. 18, and ``tau = J^T (Fx + Ff) [- J^T Jbar^T tau_0 + tau_0]``).
 
@@ -21,7 +21,9 @@ per controller: settings, the parts' constants, live views into ``pin.Data``, th
 compiles these very functions (:func:`nrftc.kernels.jit.twins`: same code objects, callees compiled too);
 the plain path calls them as they are, so both paths do the same floating-point operations in the same
 order and give the same bits. Only scalar arithmetic, ``math`` functions and loops (no NumPy ufuncs, no
-BLAS): nothing numba compiles differently from Python (no fastmath, so no reassociation or FMA contraction).
+BLAS, no ``**`` with a constant exponent: ``x * x``): nothing numba compiles differently from Python (no
+fastmath, so no reassociation or FMA contraction; ``sqrt`` is exact, ``atan2`` and ``pow`` come from the
+same C library). ``tests/test_kernels.py`` and ``tests/test_step_paths.py`` check the bits.
 
 This module does not import numba.
 """
