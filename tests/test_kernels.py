@@ -369,7 +369,7 @@ def test_every_registered_builtin_axis_function_compiles_and_runs_in_the_compile
     checked = 0
     for name in registry.names():
         cls = registry[name]
-        if cls.AXIS is None:
+        if cls.AXIS is None or not cls.__module__.startswith("nrftc."):  # a built-in: shipped in the package
             continue
         assert cls.AXIS in known, f"{family} {name!r}: its AXIS is not compiled into the stages"
         spec = {"law": name} if family == "law" else {"law": "nrftc", family: name}

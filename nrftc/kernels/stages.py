@@ -580,23 +580,7 @@ FUNCTIONS = (
     run_stage_c,
 )
 #: the functions numba inlines into their callers: the small per-axis ones (as the single-kernel step did) and
-#: every one that takes the workspace record (passing 25 arrays by value to a call costs more than the stage)
-INLINE = (
-    *SURFACE_AXES,
-    *ROBUST_AXES,
-    *LAW_AXES,
-    surface_axis,
-    robust_axis,
-    inputs_finite,
-    begin,
-    factor,
-    stage_a,
-    law_axes,
-    task_force,
-    explicit_terms,
-    coriolis_terms,
-    lsmc_axes,
-    stage_c,
-    control_step,
-    lsmc_step,
-)
+#: every one that takes the workspace record (passing 25 arrays by value to a call costs more than the stage);
+#: not the helpers on plain arrays (log3, task_error, the linear algebra) nor the entry points
+_CALLED = (log3, task_error, finite1, finite2, min_eigenvalue, sigma_min, cholesky, cho_solve)
+INLINE = tuple(f for f in FUNCTIONS if f not in _CALLED and not f.__name__.startswith("run_"))
