@@ -105,7 +105,7 @@ MODULE_WRITES = {
 #: functions over MAX_FUNCTION_LINES lines that are allowed for now, with the reason
 LONG_FUNCTIONS = {}
 #: packages whose import cycle is allowed for now, with the reason
-CYCLES = {"nrftc.kernels": "the kernels' numba helpers, being moved into a module of their own on branch step"}
+CYCLES: dict[str, str] = {}
 MAX_FUNCTION_LINES = 100
 
 
@@ -246,21 +246,6 @@ def test_no_import_cycle():
     assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
 
 
-def back_imports(g: dict[str, set[str]]) -> list[str]:
-    """Every submodule that imports its own package's ``__init__`` while that ``__init__`` imports it (even lazily)."""
-    bad = []
-    for mod, deps in g.items():
-        for dep in deps:
-            if _is_package_init(dep) and mod.startswith(dep + ".") and mod in g.get(dep, set()):
-                bad.append(f"{mod} <-> {dep}")
-    return sorted(bad)
-
-
-def test_no_submodule_imports_the_package_init_that_imports_it():
-    bad = back_imports(graph())
-    assert not bad, "a package and its module import each other:\n" + "\n".join(bad)
-
-
 def test_no_module_over_600_lines():
     long = {m: n for m, p in all_modules().items() if (n := len(p.read_text().splitlines())) > 600}
     assert not long, f"modules over 600 lines: {long}"
@@ -365,17 +350,8 @@ def long_functions(source: str, module: str, limit: int = MAX_FUNCTION_LINES) ->
     return out
 
 
-#: modules that branch step is rewriting: their functions are exempt while it does
-BEING_REWRITTEN = ("nrftc.controller", "nrftc.kernels", "nrftc.task_dynamics")
-
-
 def test_no_function_over_100_lines():
-    found = {
-        name: n
-        for m, p in all_modules().items()
-        if not any(m == r or m.startswith(r + ".") for r in BEING_REWRITTEN)  # being split on branch step
-        for name, n in long_functions(p.read_text(), m).items()
-    }
+    found = {name: n for m, p in all_modules().items() for name, n in long_functions(p.read_text(), m).items()}
     bad = {name: n for name, n in found.items() if name not in LONG_FUNCTIONS}
     assert not bad, f"functions over {MAX_FUNCTION_LINES} lines (split them, or list one in LONG_FUNCTIONS): {bad}"
     assert not [f for f in LONG_FUNCTIONS if f not in found], "a LONG_FUNCTIONS entry is short now: drop it"
@@ -409,5 +385,3 @@ def test_the_gates_can_fail():
     pkg = {"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": {"nrftc.k"}, "nrftc.k.b": set()}
     assert package_cycles(pkg, {"nrftc.k"}) == {"nrftc.k": ["nrftc.k", "nrftc.k.a", "nrftc.k"]}
     assert package_cycles({"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": set()}, {"nrftc.k"}) == {}
-    back = {"nrftc.kernels": {"nrftc.kernels.control"}, "nrftc.kernels.control": {"nrftc.kernels"}}
-    assert back_imports({**back, "nrftc.kernels.jit": set()}) == ["nrftc.kernels.control <-> nrftc.kernels"]
