@@ -34,8 +34,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ._io import atomic_write_text, free_disk_bytes, os_cause, to_builtin
 from .checks import configured_events
 from .config import apply_overrides, build_experiment, load_experiment
@@ -84,20 +82,6 @@ class ExperimentResult:
     def status(self) -> str:
         """The run's final manifest status: ``complete``, or ``partial`` when a controller stopped early."""
         return run_status({name: str(log.status) for name, log in self.logs.items()})
-
-
-def _replay_logs(logs: dict[str, Any]) -> dict[str, Any]:
-    """The logs the replay draws: a run that touched anything (``plant.engine: mujoco`` with a ``scene``) shows
-    the net external force on the arm, the human's plus the contacts' (``f_world + contact_force``, (N, 3) [N]),
-    as its force arrow at the end effector, so the arrow marks the contacts; other logs as they are."""
-    out: dict[str, Any] = {}
-    for name, log in logs.items():
-        if np.any(log.contacts):
-            fields = ("t", "q", "p_ee", "p_des")
-            out[name] = {**{k: getattr(log, k) for k in fields}, "f_world": log.f_world + log.contact_force}
-        else:
-            out[name] = log
-    return out
 
 
 def make_run_dir(name: str, out_dir: str | os.PathLike | None, base: str, force: bool) -> Path:
@@ -383,7 +367,7 @@ def _run(
             from .engines.scene import scene_geoms
 
             scene = scene_geoms(exp.resolved.get("scene"))
-            export_html(robot, _replay_logs(drawable), hp, fps=exp.output["fps"], scene=scene)
+            export_html(robot, drawable, hp, fps=exp.output["fps"], scene=scene)
         tick()
         files.append(hp)
     mpath = run_dir / "metrics.json"  # last but the manifest: a run with metrics.json wrote everything else

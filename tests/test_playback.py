@@ -513,3 +513,22 @@ def test_fast_packer_gives_umsgpacks_bytes(two_link_html):
     assert {"set_object", "set_transform", "set_animation"} <= kinds
     for raw, cmd in zip(contents.raw, contents.commands, strict=True):
         assert pack(cmd) == umsgpack.packb(cmd) == raw
+
+
+def test_the_force_arrow_adds_the_contact_force_of_a_log_that_touched_something():
+    """``as_log``: f_world + contact_force when the contact force is not all zero (playback.html and nrftc view
+    of a saved MuJoCo run with a scene draw the same arrow); a log without contacts keeps its human force."""
+    from nrftc.playback.logs import as_log
+
+    rng = np.random.default_rng(5)
+    n = 7
+    raw = {"t": np.arange(n) * 0.01, "q": rng.standard_normal((n, 2)), "p_ee": rng.standard_normal((n, 3))}
+    human = rng.standard_normal((n, 3))
+    contact = np.zeros((n, 3))
+    contact[3:5] = [[0.0, 0.0, 40.0], [1.0, 0.0, 55.0]]
+    assert np.array_equal(as_log("a", {**raw, "f_world": human, "contact_force": contact}, 2).f_world, human + contact)
+    assert np.array_equal(as_log("b", {**raw, "contact_force": contact}, 2).f_world, contact)
+    assert np.array_equal(as_log("c", {**raw, "f_world": human, "contact_force": np.zeros((n, 3))}, 2).f_world, human)
+    assert as_log("d", raw, 2).f_world is None
+    with pytest.raises(mp.PlaybackError, match="contact_force must have shape"):
+        as_log("e", {**raw, "contact_force": np.zeros((n, 2))}, 2)

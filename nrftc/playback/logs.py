@@ -15,8 +15,8 @@ import numpy as np
 
 from ..exceptions import PlaybackError, suggestion
 
-#: The log fields playback reads (``t``, ``q``, ``p_ee`` required).
-LOG_FIELDS = ("t", "q", "p_ee", "p_des", "f_world")
+#: The log fields playback reads (``t``, ``q``, ``p_ee`` required; ``contact_force`` adds to the force arrow).
+LOG_FIELDS = ("t", "q", "p_ee", "p_des", "f_world", "contact_force")
 
 _V = TypeVar("_V")
 
@@ -31,7 +31,9 @@ class Log:
         q: joint configurations (N, nq).
         p_ee: actual end-effector world position (N, 3) [m].
         p_des: desired world position (N, 3) [m], or None.
-        f_world: human force at the end-effector, world frame (N, 3) [N], or None.
+        f_world: the force arrow's force, world frame (N, 3) [N], or None: the human force on the robot at the
+            end effector, plus the net contact force on the arm when the log has contacts (``contact_force``,
+            ``plant.engine: mujoco`` with a ``scene``), so the arrow marks the contacts.
     """
 
     name: str
@@ -62,8 +64,8 @@ def as_log(name: str, raw: Any, nq: int) -> Log:
 
     Args:
         name: controller name (for messages and labels).
-        raw: the log; fields ``t`` (N,) [s], ``q`` (N, nq), ``p_ee`` (N, 3) [m], optional ``p_des`` (N, 3) [m]
-            and ``f_world`` (N, 3) [N].
+        raw: the log; fields ``t`` (N,) [s], ``q`` (N, nq), ``p_ee`` (N, 3) [m], optional ``p_des`` (N, 3) [m],
+            ``f_world`` (N, 3) [N] and ``contact_force`` (N, 3) [N] (added to ``f_world`` when not all zero).
         nq: the model's configuration size.
 
     Returns:
@@ -85,7 +87,7 @@ def as_log(name: str, raw: Any, nq: int) -> Log:
     n = t.size
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
         raise PlaybackError(f"log {name!r}: t must be finite and non-decreasing")
-    expected = {"q": (n, nq), "p_ee": (n, 3), "p_des": (n, 3), "f_world": (n, 3)}
+    expected = {"q": (n, nq), "p_ee": (n, 3), "p_des": (n, 3), "f_world": (n, 3), "contact_force": (n, 3)}
     for key, shape in expected.items():
         value = arrays[key]
         if value is not None and value.shape != shape:
@@ -97,7 +99,10 @@ def as_log(name: str, raw: Any, nq: int) -> Log:
                 f"log {name!r}: array {key} is not finite ({bad} of {value.size} values NaN or infinite, from "
                 f"t = {first:g} s): nothing to show"
             )
-    return Log(name, t, q, p_ee, arrays["p_des"], arrays["f_world"])
+    force, contact = arrays["f_world"], arrays["contact_force"]
+    if contact is not None and np.any(contact != 0.0):
+        force = contact if force is None else force + contact
+    return Log(name, t, q, p_ee, arrays["p_des"], force)
 
 
 def as_logs(log_or_logs: Any, nq: int, controller: Any = None) -> dict[str, Log]:
