@@ -37,8 +37,8 @@ from typing import Any
 from ._io import atomic_write_text, free_disk_bytes, os_cause, to_builtin
 from .checks import configured_events
 from .config import apply_overrides, build_experiment, load_experiment
-from .exceptions import NrftcError, OutputError, PlaybackError, RemedyError, Terminated
-from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run, run_status
+from .exceptions import NrftcError, OutputError, PlaybackError, RemedyError
+from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run, run_status, stop_status
 from .metrics import compute_metrics
 from .report import format_report
 from .scenario import Experiment
@@ -286,12 +286,7 @@ def run_experiment(
     try:
         result = _run(exp, run_dir, manifest, cfg_text, want_figures, want_html, progress, say)
     except BaseException as err:
-        if isinstance(err, KeyboardInterrupt):
-            status, why = "interrupted", "stopped by SIGINT"
-        elif isinstance(err, Terminated):
-            status, why = "interrupted", str(err)
-        else:
-            status, why = "failed", f"{type(err).__name__}: {err}"
+        status, why = stop_status(err)
         with contextlib.suppress(OSError):  # a full disk may refuse even this: the manifest then says running
             manifest.finish(status, why)
         raise

@@ -42,6 +42,7 @@ from .exceptions import (
     EXIT_SIGINT,
     IncompleteRunError,
     OutputError,
+    Terminated,
     signal_exit_code,
 )
 
@@ -83,6 +84,17 @@ def run_status(controller_statuses: dict[str, str]) -> str:
     """The final status of a run that wrote every file: ``complete`` if every controller's log is ``ok``, else
     ``partial``."""
     return "complete" if all(v == "ok" for v in controller_statuses.values()) else "partial"
+
+
+def stop_status(err: BaseException) -> tuple[str, str]:
+    """The manifest status and message of a run that ``err`` stopped: ``("interrupted", "stopped by SIGINT")`` for
+    Ctrl-C, ``("interrupted", "stopped by SIGTERM")`` (the signal's name) for a :class:`~nrftc.exceptions.Terminated`,
+    else ``("failed", "<type>: <message>")``."""
+    if isinstance(err, KeyboardInterrupt):
+        return "interrupted", "stopped by SIGINT"
+    if isinstance(err, Terminated):
+        return "interrupted", str(err)
+    return "failed", f"{type(err).__name__}: {err}"
 
 
 #: largest manifest read [bytes] (a real one is a few KiB)
@@ -394,5 +406,6 @@ __all__ = [
     "remove_previous_run",
     "require_complete",
     "run_status",
+    "stop_status",
     "versions",
 ]

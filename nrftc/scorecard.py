@@ -41,7 +41,6 @@ import numpy as np
 
 from ._io import atomic_write_text
 from .config import apply_overrides, build_experiment, load_yaml
-from .exceptions import Terminated
 from .metrics import after_label, compute_metrics
 from .report import axes_unit, tv_unit
 
@@ -191,15 +190,6 @@ def _verdict(row: dict[str, Any], mt: dict[str, Any], tol: float, unit: str) -> 
     return f"fail (RMS e {window}, worst axis: {rms:.3g} {unit} > {tol:g} {unit})"
 
 
-def _stopped(err: BaseException) -> tuple[str, str]:
-    """The manifest status and message of a scorecard stopped by ``err`` (as :func:`~nrftc.run_experiment`)."""
-    if isinstance(err, KeyboardInterrupt):
-        return "interrupted", "stopped by SIGINT"
-    if isinstance(err, Terminated):
-        return "interrupted", str(err)
-    return "failed", f"{type(err).__name__}: {err}"
-
-
 def _write_card(card: Scorecard, run: Path, manifest: Any, T: float) -> tuple[Path, Path]:
     """Write ``scorecard.md`` and ``scorecard.json`` into ``run`` (each announced to the manifest first).
 
@@ -252,7 +242,7 @@ def run_scorecard(
     import yaml
 
     from .experiment import make_run_dir
-    from .manifest import RunManifest
+    from .manifest import RunManifest, stop_status
 
     say = echo or (lambda msg: None)
     if isinstance(config, Mapping):
@@ -298,7 +288,7 @@ def run_scorecard(
         )  # fmt: skip
         md, js = _write_card(card, run, manifest, first.sim.T)
     except BaseException as err:
-        status, why = _stopped(err)
+        status, why = stop_status(err)
         with contextlib.suppress(OSError):
             manifest.finish(status, why)
         raise

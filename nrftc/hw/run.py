@@ -323,7 +323,7 @@ def hw_run(
     from .._io import to_builtin
     from ..config import load_experiment
     from ..experiment import make_run_dir
-    from ..manifest import RunManifest
+    from ..manifest import RunManifest, stop_status
 
     say = echo or (lambda msg: None)
     ov = list(overrides) + ([] if duration is None else [f"sim.T={duration!r}"])
@@ -347,12 +347,7 @@ def hw_run(
             cfg_text, html, load, say,
         )  # fmt: skip
     except BaseException as err:
-        if isinstance(err, KeyboardInterrupt):
-            status, why = "interrupted", "stopped by SIGINT"
-        elif isinstance(err, Terminated):
-            status, why = "interrupted", str(err)
-        else:
-            status, why = "failed", f"{type(err).__name__}: {err}"
+        status, why = stop_status(err)
         with contextlib.suppress(OSError):
             manifest.finish(status, why)
         raise
