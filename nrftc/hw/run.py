@@ -364,6 +364,7 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
            html, load, say) -> tuple[str, str, dict, list[Path], BaseException | None]:  # fmt: skip
     """Every controller's loop (each log written as it ends), then the other files; the final status and why."""
     from ..experiment import _writing, log_metrics
+    from ..manifest import stop_status
 
     files: list[Path] = []
     cfg_path = run_dir / "config.yaml"
@@ -379,8 +380,7 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
         try:
             log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt, say)
         except (KeyboardInterrupt, Terminated) as err:  # before the loop started: nothing commanded, no log
-            status, interrupt = "interrupted", err
-            why = "stopped by SIGINT" if isinstance(err, KeyboardInterrupt) else str(err)
+            (status, why), interrupt = stop_status(err), err
             break
         logs[ctrl.name] = log
         p = run_dir / f"{ctrl.name}.npz"
