@@ -177,6 +177,16 @@ def _mib(n: int) -> str:
     return f"{n / (1 << 20):.1f} MiB"
 
 
+def save_log(log: Any, run_dir: Path, name: str, manifest: RunManifest) -> Path:
+    """Write one controller's log as ``<run_dir>/<name>.npz`` (announced to the manifest first), then record the
+    controller as done with the log's status; returns the file's path."""
+    path = run_dir / f"{name}.npz"
+    with _writing(path, manifest):
+        log.save(path)
+    manifest.controller_done(name, log.status)
+    return path
+
+
 @contextlib.contextmanager
 def _writing(path: Path, manifest: RunManifest, record: bool = True) -> Iterator[None]:
     """Record ``path`` in the manifest (if ``record``), then write; an OS error becomes an OutputError (exit 1)."""
@@ -319,11 +329,7 @@ def _run(
         _stage(progress, f"simulating {ctrl.name} ({exp.sim.T:g} s)")
         log, mt = run_controller(exp, ctrl, progress=progress)
         logs[ctrl.name] = log
-        p = run_dir / f"{ctrl.name}.npz"
-        with _writing(p, manifest):
-            log.save(p)
-        files.append(p)
-        manifest.controller_done(ctrl.name, log.status)
+        files.append(save_log(log, run_dir, ctrl.name, manifest))
         metrics[ctrl.name] = mt
         if log.status != "ok":
             failures.append(log.message)

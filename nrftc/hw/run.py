@@ -363,7 +363,7 @@ def hw_run(
 def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare_sim, run_dir, manifest, cfg_text,
            html, load, say) -> tuple[str, str, dict, list[Path], BaseException | None]:  # fmt: skip
     """Every controller's loop (each log written as it ends), then the other files; the final status and why."""
-    from ..experiment import _writing, log_metrics
+    from ..experiment import _writing, log_metrics, save_log
     from ..manifest import stop_status
 
     files: list[Path] = []
@@ -383,11 +383,7 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
             (status, why), interrupt = stop_status(err), err
             break
         logs[ctrl.name] = log
-        p = run_dir / f"{ctrl.name}.npz"
-        with _writing(p, manifest):
-            log.save(p)
-        files.append(p)
-        manifest.controller_done(ctrl.name, log.status)
+        files.append(save_log(log, run_dir, ctrl.name, manifest))
         mt = log_metrics(exp, log) if len(log.t) else {"status": log.status}
         mt["wall_time"] = log.wall_time
         sim_mt = log_metrics(exp, exp.simulate(sims[ctrl.name])) if ctrl.name in sims and len(log.t) else None
