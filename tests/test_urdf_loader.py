@@ -308,3 +308,33 @@ def test_unreadable_mesh_is_dropped_with_a_message_a_person_can_act_on(tmp_path)
         robot = nrftc.load_robot(p, ee_frame="ee", task="xy")
     assert len(robot.missing_meshes) == 1 and robot.missing_meshes[0].endswith("bad.stl")
     assert len(robot.visual_model.geometryObjects) == 5
+
+
+def test_a_mesh_is_read_once_per_process_and_again_when_its_file_changes(tmp_path, monkeypatch):
+    """The shared mesh loader (loading a robot builds its visual model several times): a second load with the
+    file's bytes changed but its modification time kept gets the cached mesh; a newer file is read again."""
+    from nrftc.model import meshes
+
+    monkeypatch.setattr(meshes, "_cache", {})
+    stl = _stl(tmp_path / "meshes" / "tri.stl")
+    p = write(tmp_path, GOOD.replace('<geometry><box size="0.12 0.12 0.04"/></geometry>',
+                                     '<geometry><mesh filename="meshes/tri.stl"/></geometry>'))  # fmt: skip
+
+    def vertices() -> int:
+        geom = load_models(p).visual_model.geometryObjects
+        return int(next(g for g in geom if g.meshPath.endswith("tri.stl")).geometry.num_vertices)
+
+    assert vertices() == 3
+    stamp = stl.stat().st_mtime_ns
+    quad = "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 0 0.1 0\nvertex 0.1 0.1 0\nendloop\nendfacet\n"
+    stl.write_text(stl.read_text().replace("endsolid t", quad + "endsolid t"))
+    os.utime(stl, ns=(stamp, stamp))
+    assert vertices() == 3  # the same file as far as the cache can tell: not read again
+    os.utime(stl, ns=(stamp + 2_000_000_000, stamp + 2_000_000_000))
+    assert vertices() == 4  # a newer file: read again (4 distinct vertices)
+    stamp += 2_000_000_000
+    stl.write_text(stl.read_text().replace(quad, ""))
+    os.utime(stl, ns=(stamp, stamp))
+    assert vertices() == 4  # cached
+    monkeypatch.setattr(meshes, "MESH_CACHE_FILES", 0)  # past the bound: a fresh loader reads every file
+    assert vertices() == 3

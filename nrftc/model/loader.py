@@ -49,7 +49,14 @@ from .locking import (
     posture_configuration,
     reduce_model,
 )
-from .meshes import MeshWarning, drop_meshes, first_message, resolve_visual_meshes, unreadable_meshes
+from .meshes import (
+    MeshWarning,
+    drop_meshes,
+    first_message,
+    resolve_visual_meshes,
+    unreadable_meshes,
+    visual_geometry,
+)
 from .mjcf import load_mjcf
 from .xacro.expand import enclosing_package, package_folders
 
@@ -555,7 +562,7 @@ def _visual(
 ) -> tuple[pin.GeometryModel, list[str]]:
     """The visual geometry; a mesh the loader cannot read is dropped with a warning, as a missing one."""
     try:
-        return pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL), missing
+        return visual_geometry(model, xml, root), missing
     except (RuntimeError, ValueError) as err:
         bad = unreadable_meshes(root)
         if not bad:
@@ -565,7 +572,7 @@ def _visual(
             missing = [*missing, fname]
         xml2 = ET.tostring(root, encoding="unicode")
         try:
-            return pin.buildGeomFromUrdfString(model, xml2, pin.GeometryType.VISUAL), missing
+            return visual_geometry(model, xml2, root), missing
         except (RuntimeError, ValueError) as err2:
             raise URDFError(path, f"Pinocchio could not build the visual model: {first_message(err2)}") from err2
 

@@ -20,7 +20,7 @@ import pinocchio as pin
 from ..core.exceptions import JointNotFound, URDFError
 from .description import SRDF
 from .inertia import Finding, judge, repair
-from .meshes import first_message
+from .meshes import first_message, visual_geometry
 
 
 def build_model(xml: str, path: Path) -> pin.Model:
@@ -215,7 +215,7 @@ def reduce_model(
     fix_in_xml(root, full, lock_names, q_ref)
     xml = ET.tostring(root, encoding="unicode")
     model = build_model(xml, path)
-    return model, pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+    return model, visual_geometry(model, xml, root)
 
 
 def fix_in_xml(root: ET.Element, model: pin.Model, names: list[str], q: np.ndarray) -> None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -130,6 +131,45 @@ def first_message(err: BaseException) -> str:
         if ln.startswith("message:"):
             return ln[len("message:") :].strip()
     return lines[0] if lines else type(err).__name__
+
+
+#: the most distinct mesh files the shared mesh loader keeps before it starts afresh (a bound on its memory)
+MESH_CACHE_FILES = 2000
+
+_cache: dict[str, Any] = {}
+
+
+def mesh_loader(root: ET.Element | None = None) -> Any:
+    """The process's shared ``coal.CachedMeshLoader`` (a mesh file is read once per process, again when its
+    modification time changes), for the mesh files ``root`` names; a fresh one once it has seen more than
+    :data:`MESH_CACHE_FILES` files.
+
+    Loading a robot builds its visual model several times (the full model, a repaired or reduced one, the
+    default experiment's checks); reading every mesh each time took most of a ``nrftc run --urdf``'s start.
+    """
+    import coal
+
+    files = _cache.setdefault("files", set())
+    names = {m.get("filename", "") for m in root.iter("mesh")} if root is not None else set()
+    if "loader" not in _cache or len(files | names) > MESH_CACHE_FILES:
+        _cache["loader"] = coal.CachedMeshLoader()
+        files.clear()
+    files |= names
+    return _cache["loader"]
+
+
+def visual_geometry(model: Any, xml: str, root: ET.Element | None = None) -> Any:
+    """The visual ``pin.GeometryModel`` of the URDF text ``xml`` (mesh paths absolute) for ``model``, its meshes
+    read through :func:`mesh_loader` (``root``: the parsed ``xml``, for the cache's bound; parsed here if None).
+
+    Raises:
+        RuntimeError, ValueError: from Pinocchio or coal (a mesh it cannot read).
+    """
+    import pinocchio as pin
+
+    if root is None:
+        root = ET.fromstring(xml)
+    return pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL, mesh_loader=mesh_loader(root))
 
 
 def unreadable_meshes(root: ET.Element) -> dict[str, str]:
