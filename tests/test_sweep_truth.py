@@ -1,6 +1,6 @@
 """What a sweep tells its user is true (issue 23): exit codes, thresholds, lazy points and memory, figures.
 
-The estimate against the clock is in ``test_sweep_estimate.py``.
+The estimate against the clock is a benchmark: ``tools/bench_sweep_estimate.py``.
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ and validating the sweep and, overlapping them, the workers' start: a LocalClust
 :data:`STARTS_PER_ROUND` fresh-interpreter starts per round of ``cores`` workers); ``finish``:
 closing the cluster, merging the table and drawing the report (:data:`STARTS_TO_FINISH` more). The
 run measures its own start. Checked against the shipped sweeps' wall times within a factor 2
-(``tests/test_sweep_estimate.py``; the figures are in ``docs/sweeps.md``).
+(``python tools/bench_sweep_estimate.py``; the figures are in ``docs/sweeps.md``).
 
 **Memory.** :func:`memory_estimate` counts what a run holds at its peak: the merged results table
 (three copies while :func:`nrftc.sweep.results.merge` reads, deduplicates and writes it) and, in
