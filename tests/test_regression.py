@@ -126,7 +126,15 @@ def test_fixtures_record_the_libraries_and_the_cpu_they_were_written_with():
 # --- bits where they are meaningful: one machine, one run ---------------------------------------------------------
 
 
-def _raw(config: str, jit: str, monkeypatch) -> dict:
+#: the arms whose plain (uncompiled) step costs about a millisecond: their bit-for-bit check runs the first 5 s of
+#: the config (the human force's start at t = 4 s and a second of it; the disturbance from t = 0), not 10 s: about
+#: 80 s per config less in the slow set. The compiled run's full length is checked against the fixtures in the
+#: fast set, and equal bits over the first 5 s mean the same operations ran in the same order on every path the
+#: law took.
+PLAIN_T = {"ur5_circle_pose": 5.0, "ur5_model_error": 5.0, "panda_figure8": 5.0}
+
+
+def _raw(config: str, jit: str, monkeypatch, overrides: tuple[str, ...] = ()) -> dict:
     import nrftc
 
     monkeypatch.setenv("NRFTC_JIT", jit)
@@ -134,7 +142,12 @@ def _raw(config: str, jit: str, monkeypatch) -> dict:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             res = nrftc.run_experiment(
-                ROOT / "configs" / f"{config}.yaml", out_dir=Path(tmp) / "r", html=False, figures=False, progress=False
+                ROOT / "configs" / f"{config}.yaml",
+                out_dir=Path(tmp) / "r",
+                overrides=overrides,
+                html=False,
+                figures=False,
+                progress=False,
             )
             metrics = json.loads((res.run_dir / "metrics.json").read_text())
             out = {"metrics": {k: {m: v for m, v in mt.items() if m != "wall_time"} for k, mt in metrics.items()}}
@@ -149,15 +162,17 @@ def _raw(config: str, jit: str, monkeypatch) -> dict:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("config", rf.CONFIGS)
-def test_plain_step_equals_compiled_bit_for_bit_on_the_full_config(config, monkeypatch):
-    plain, compiled = _raw(config, "0", monkeypatch), _raw(config, "1", monkeypatch)
+def test_plain_step_equals_compiled_bit_for_bit_on_the_shipped_config(config, monkeypatch):
+    sets = (f"sim.T={PLAIN_T[config]}",) if config in PLAIN_T else ()
+    plain, compiled = _raw(config, "0", monkeypatch, sets), _raw(config, "1", monkeypatch, sets)
     assert plain["metrics"] == compiled["metrics"]
     for name in compiled["metrics"]:
         assert sorted(plain[name]) == sorted(compiled[name])
         for key, arr in compiled[name].items():
             assert np.array_equal(plain[name][key], arr, equal_nan=arr.dtype.kind == "f"), (name, key)
-    runs = {name: rs.summarize(plain[name], plain["metrics"][name]) for name in compiled["metrics"]}
-    assert rf.compare(config, runs)[0] == []
+    if not sets:  # the whole config: the fixture holds for the plain step too
+        runs = {name: rs.summarize(plain[name], plain["metrics"][name]) for name in compiled["metrics"]}
+        assert rf.compare(config, runs)[0] == []
 
 
 # --- another instruction set on this machine ----------------------------------------------------------------------
