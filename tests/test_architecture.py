@@ -320,6 +320,25 @@ def test_no_module_assigns_to_another_modules_attributes():
     assert not bad, "monkeypatching in nrftc/ (pass the object down instead):\n" + "\n".join(bad)
 
 
+#: the modules that may write a text file atomically themselves: the one writer and the manifest it records in
+TEXT_WRITERS = {"nrftc.output.rundir", "nrftc.output.manifest", "nrftc.core.io"}
+
+
+def text_writers(src: str) -> bool:
+    """Whether a module's source calls ``atomic_write_text`` (its own text file, past the one writer)."""
+    return any(
+        isinstance(n, ast.Call) and ast.unparse(n.func).split(".")[-1] == "atomic_write_text"
+        for n in ast.walk(ast.parse(src))
+    )
+
+
+def test_one_public_writer_of_text_outputs():
+    """run, hw run, sweep, tune and the scorecard write their text files through ``output.rundir.write_text`` (the
+    manifest announced first, an OS error one line naming the file), not ``atomic_write_text`` of their own."""
+    bad = [m for m, p in all_modules().items() if m not in TEXT_WRITERS and text_writers(p.read_text())]
+    assert not bad, "write text outputs with nrftc.output.rundir.write_text:\n" + "\n".join(bad)
+
+
 def package_cycles(g: dict[str, set[str]], packages: set[str]) -> dict[str, list[str]]:
     """Each package's import cycle among its own modules, its ``__init__`` included (package -> cycle)."""
     out = {}
@@ -392,3 +411,5 @@ def test_the_gates_can_fail():
     pkg = {"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": {"nrftc.k"}, "nrftc.k.b": set()}
     assert package_cycles(pkg, {"nrftc.k"}) == {"nrftc.k": ["nrftc.k", "nrftc.k.a", "nrftc.k"]}
     assert package_cycles({"nrftc.k": {"nrftc.k.a"}, "nrftc.k.a": set()}, {"nrftc.k"}) == {}
+    assert text_writers("from ..core import io\n\ndef f(p):\n    io.atomic_write_text(p, 'x')\n")
+    assert not text_writers("from ..output.rundir import write_text\n\ndef f(p):\n    write_text(p, 'x')\n")

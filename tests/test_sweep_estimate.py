@@ -39,3 +39,8 @@ def test_the_dry_run_and_the_run_state_the_estimate_alike(tmp_path, capsys):
         assert line.split("; ", 1)[1].startswith("estimated ") and " points x " in line and " on one core " in line
         assert bench.estimate(text) > 0
     assert bench.ESTIMATE.search(dry).group(2) == bench.ESTIMATE.search(run).group(2) == "1"  # type: ignore[union-attr]
+
+
+def test_the_benchmark_reads_an_estimate_of_minutes():
+    assert bench.estimate("f.yaml: 4 points valid; estimated 156 s (3 min) in all on 1 local workers: ...") == 156
+    assert bench.estimate("f.yaml: 4 points valid; estimated 15.2 s in all on 2 local workers: ...") == 15.2

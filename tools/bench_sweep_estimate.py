@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "configs" / "sweeps").glob("*.yaml"))
 FACTOR = 2.0
 """The promised agreement of estimate and wall time: within this factor either way."""
-ESTIMATE = re.compile(r"estimated ([0-9.e+]+) s in all on (\d+) local workers: ")
+ESTIMATE = re.compile(r"estimated ([0-9.e+]+) s (?:\([^)]*\) )?in all on (\d+) local workers: ")
 """The estimate line both the dry run and the run print."""
 
 

@@ -35,11 +35,19 @@ from typing import Any
 
 from ..control.laws.compose import units_comment
 from ..core.exceptions import OutputError
-from ..core.io import atomic_write_text, to_builtin
+from ..core.io import to_builtin
 from ..output.manifest import RunManifest, run_status, stop_status
 from ..output.metrics import compute_metrics
 from ..output.report import format_report
-from ..output.rundir import RunDirExists, check_output_space, make_run_dir, path_exists, save_log, writing
+from ..output.rundir import (
+    RunDirExists,
+    check_output_space,
+    make_run_dir,
+    path_exists,
+    save_log,
+    write_text,
+    writing,
+)
 from ..simulation.loop import SimulationLog
 from .checks import configured_events
 from .config import apply_overrides, build_experiment, load_experiment
@@ -212,9 +220,7 @@ def _run(
     """Simulate every controller and write the run's files, each recorded in the manifest first."""
     files: list[Path] = []
     cfg_path = run_dir / "config.yaml"
-    with writing(cfg_path, manifest):
-        atomic_write_text(cfg_path, cfg_text)
-    files.append(cfg_path)
+    files.append(write_text(cfg_path, cfg_text, manifest))
     logs: dict[str, SimulationLog] = {}
     metrics: dict[str, dict] = {}
     failures: list[str] = []
@@ -234,18 +240,9 @@ def _run(
     figures = write_run_figures(exp, drawable, run_dir, manifest, progress) if want_figures else []
     files += figures
     rpath = run_dir / "report.md"
-    with writing(rpath, manifest):
-        atomic_write_text(
-            rpath,
-            format_report(
-                exp,
-                metrics,
-                failures,
-                manifest.data.get("label"),
-                figures=[f.relative_to(run_dir) for f in figures],
-            ),
-        )
-    files.append(rpath)
+    links = [f.relative_to(run_dir) for f in figures]
+    files.append(write_text(rpath, format_report(exp, metrics, failures, manifest.data.get("label"), figures=links),
+                            manifest))  # fmt: skip
     if want_html and drawable:
         from ..playback import export_html
 
@@ -259,9 +256,7 @@ def _run(
         tick()
         files.append(hp)
     mpath = run_dir / "metrics.json"  # last but the manifest: a run with metrics.json wrote everything else
-    with writing(mpath, manifest):
-        atomic_write_text(mpath, json.dumps(to_builtin(metrics), indent=2) + "\n")
-    files.append(mpath)
+    files.append(write_text(mpath, json.dumps(to_builtin(metrics), indent=2) + "\n", manifest))
     return ExperimentResult(run_dir=run_dir, metrics=metrics, logs=logs, failures=failures, experiment=exp, files=files)
 
 

@@ -39,9 +39,9 @@ from typing import Any
 
 import numpy as np
 
-from ..core.io import atomic_write_text
 from ..output.metrics import after_label, compute_metrics
 from ..output.report import axes_unit, tv_unit
+from ..output.rundir import write_text
 from .config import apply_overrides, build_experiment, load_yaml
 
 #: success tolerance on the RMS of each task axis's error after the transient [m or rad]
@@ -196,12 +196,10 @@ def _write_card(card: Scorecard, run: Path, manifest: Any, T: float) -> tuple[Pa
     ``T``: the run's length [s] (a push starting at or after it is said to be nominal).
     """
     md, js = run / "scorecard.md", run / "scorecard.json"
-    manifest.will_write(md)
-    manifest.will_write(js)
     cases = card.cases
     late = [c.name for c in cases if "plant.push" in c.overrides and c.overrides["plant.push"]["t_on"] >= T]
     note = f"\nThe push starts after the run ends (T = {T:g} s): case 'push' is nominal here.\n" if late else ""
-    atomic_write_text(md, f"# Scorecard: {card.name}\n\n" + card.table() + note)
+    write_text(md, f"# Scorecard: {card.name}\n\n" + card.table() + note, manifest)
     payload = {
         "name": card.name,
         "tolerance": card.tolerance,
@@ -210,7 +208,7 @@ def _write_card(card: Scorecard, run: Path, manifest: Any, T: float) -> tuple[Pa
         "rows": card.rows,
         "score": card.score,
     }
-    atomic_write_text(js, json.dumps(payload, indent=2) + "\n")
+    write_text(js, json.dumps(payload, indent=2) + "\n", manifest)
     return md, js
 
 

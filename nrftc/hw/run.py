@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..core.exceptions import ConfigError, Terminated
-from ..core.io import atomic_write_text, md_text
+from ..core.io import md_text
 from .loop import LoopResult, LoopRunner, LoopSettings
 from .robots import RobotPlugin
 from .safety import SafetyFilter, SafetyLimits
@@ -243,7 +243,7 @@ def write_files(exp, run_dir, manifest, cfg_text, logs, metrics, failures, outpu
     """
     from ..experiment.run import write_run_figures
     from ..output.report import format_report
-    from ..output.rundir import writing
+    from ..output.rundir import write_text, writing
 
     html, figures = outputs
     html = html is not False
@@ -251,9 +251,8 @@ def write_files(exp, run_dir, manifest, cfg_text, logs, metrics, failures, outpu
     files: list[Path] = write_run_figures(exp, logs, run_dir, manifest) if want_figures else []
     links = [f.relative_to(run_dir) for f in files]
     rpath = run_dir / "report.md"
-    with writing(rpath, manifest):
-        atomic_write_text(rpath, format_report(exp, metrics, failures, figures=links) + loop_report(metrics, load))
-    files.append(rpath)
+    files.append(write_text(rpath, format_report(exp, metrics, failures, figures=links) + loop_report(metrics, load),
+                            manifest))  # fmt: skip
     drawable = {k: v for k, v in logs.items() if len(v.t) >= 2}
     if html and drawable:
         from ..playback import export_html
@@ -265,9 +264,7 @@ def write_files(exp, run_dir, manifest, cfg_text, logs, metrics, failures, outpu
     from ..core.io import to_builtin
 
     mpath = run_dir / "metrics.json"
-    with writing(mpath, manifest):
-        atomic_write_text(mpath, json.dumps(to_builtin(metrics), indent=2) + "\n")
-    files.append(mpath)
+    files.append(write_text(mpath, json.dumps(to_builtin(metrics), indent=2) + "\n", manifest))
     return files
 
 
@@ -365,13 +362,9 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
     """Every controller's loop (each log written as it ends), then the other files; the final status and why."""
     from ..experiment.run import log_metrics
     from ..output.manifest import stop_status
-    from ..output.rundir import save_log, writing
+    from ..output.rundir import save_log, write_text
 
-    files: list[Path] = []
-    cfg_path = run_dir / "config.yaml"
-    with writing(cfg_path, manifest):
-        atomic_write_text(cfg_path, cfg_text)
-    files.append(cfg_path)
+    files: list[Path] = [write_text(run_dir / "config.yaml", cfg_text, manifest)]
     logs, metrics, failures = {}, {}, []
     status, why = "complete", ""
     interrupt: BaseException | None = None

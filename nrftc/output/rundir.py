@@ -1,7 +1,9 @@
 """The run directory: its creation (a fresh folder, or a previous run's replaced), the free-space check, and
-:func:`writing`, the one guard every writer of a run's files goes through (the file announced to the manifest
-first, an OS error turned into an :class:`~nrftc.core.exceptions.OutputError`). Used by ``nrftc run``,
-``nrftc hw run``, ``nrftc sweep``, ``nrftc tune`` and the scorecard.
+the one writer of its files: :func:`write_text` for a text file, :func:`writing` around any other writer (a
+log, a figure, a table). Both announce the file to the run's manifest first (when there is one) and turn an
+OS error into an :class:`~nrftc.core.exceptions.OutputError` naming the file (exit 1: the files written
+before it stay); :func:`write_text` writes atomically (a reader never sees half a file). Used by
+``nrftc run``, ``nrftc hw run``, ``nrftc sweep``, ``nrftc tune`` and the scorecard.
 """
 
 from __future__ import annotations
@@ -14,10 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from ..core.exceptions import NrftcError, OutputError, PlaybackError, RemedyError
-from ..core.io import free_disk_bytes, os_cause
+from ..core.io import atomic_write_text, free_disk_bytes, os_cause
 from .manifest import MANIFEST, RunManifest, read_manifest, remove_previous_run
 
-__all__ = ["RunDirExists", "check_output_space", "make_run_dir", "path_exists", "save_log", "writing"]
+__all__ = ["RunDirExists", "check_output_space", "make_run_dir", "path_exists", "save_log", "write_text", "writing"]
 
 
 class RunDirExists(RemedyError, FileExistsError):
@@ -118,18 +120,36 @@ def save_log(log: Any, run_dir: Path, name: str, manifest: RunManifest) -> Path:
 
 
 @contextlib.contextmanager
-def writing(path: Path, manifest: RunManifest, record: bool = True) -> Iterator[None]:
-    """Record ``path`` in the manifest (if ``record``), then write; an OS error becomes an OutputError (exit 1)."""
-    if record:
+def writing(
+    path: Path, manifest: RunManifest | None = None, record: bool = True, during_run: bool = True
+) -> Iterator[None]:
+    """Record ``path`` in the manifest (if there is one and ``record``), then write; an OS error becomes an
+    OutputError naming ``path`` (exit 1 ``during_run``, else 2: nothing ran yet)."""
+    if record and manifest is not None:
         manifest.will_write(path)
     try:
         yield
     except OSError as err:
         if isinstance(err, OutputError):
             raise
-        raise OutputError(path, os_cause(err), during_run=True) from err
+        raise OutputError(path, os_cause(err), during_run=during_run) from err
     except PlaybackError as err:
         cause = err.__cause__
         if isinstance(cause, OSError):
-            raise OutputError(path, os_cause(cause), during_run=True) from err
+            raise OutputError(path, os_cause(cause), during_run=during_run) from err
         raise
+
+
+def write_text(
+    path: str | os.PathLike, text: str, manifest: RunManifest | None = None, during_run: bool = True
+) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically, announced to ``manifest`` first (if given); the path.
+
+    Raises:
+        OutputError: the file cannot be written (read-only, full, a name too long), naming it (exit 1
+            ``during_run``, else 2).
+    """
+    path = Path(path)
+    with writing(path, manifest, during_run=during_run):
+        atomic_write_text(path, text)
+    return path

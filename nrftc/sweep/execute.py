@@ -424,14 +424,9 @@ def _start_manifest(prep: Prepared, out: Path, result: SweepResult, scheduler: s
         controllers={c: {"ok": 0, "failed": 0, "diverged": 0} for c in prep.selected},
     )
     man.write(during_run=False)
-    path = out / "sweep.yaml"
-    man.will_write(path)
-    try:
-        from ..core.io import atomic_write_text
+    from ..output.rundir import write_text
 
-        atomic_write_text(path, text)
-    except OSError as err:
-        raise OutputError(path, os_cause(err)) from err
+    write_text(out / "sweep.yaml", text, man, during_run=False)
     return man
 
 

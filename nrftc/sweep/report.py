@@ -15,7 +15,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..core.io import atomic_write_text, md_text
+from ..core.io import md_text
+from ..output.rundir import write_text
 from .figures import _fmt, _median, metric_label, metric_value, one_axis, scatter, two_axes
 from .results import RESULTS, load_results
 from .units import metric_unit
@@ -147,6 +148,4 @@ def render_report(out_dir: str | os.PathLike) -> Path:
         lines += ["## Runs that stopped early (first 20)", ""]
         lines += [f"- point {r['point_id']} {r['controller']}: {r['status']}: {r['reason']}" for r in bad[:20]]
         lines.append("")
-    path = d / "report.md"
-    atomic_write_text(path, "\n".join(lines))
-    return path
+    return write_text(d / "report.md", "\n".join(lines))

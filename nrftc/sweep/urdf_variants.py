@@ -87,9 +87,9 @@ def write_variant(urdf: str | os.PathLike, masses: Mapping[str, float], out_dir:
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{src.stem}-{digest}.urdf"
     if not path.is_file():
-        from ..core.io import atomic_write_text
+        from ..output.rundir import write_text
 
-        atomic_write_text(path, '<?xml version="1.0"?>\n' + text + "\n")
+        write_text(path, '<?xml version="1.0"?>\n' + text + "\n")
     return path.resolve()
 
 

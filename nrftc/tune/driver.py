@@ -83,11 +83,9 @@ def open_folder(spec: TuneSpec, out: Path, resume: bool, force: bool, fingerprin
     run = make_run_dir(spec.name, out, str(out.parent), force)
     man = RunManifest.start(run, spec.name, yaml.safe_dump(spec.raw, sort_keys=False))
     man.data.update(kind="tune", fingerprint=fingerprint, tune_file=spec.source, base=spec.base_source)
-    tune_yaml = run / "tune.yaml"
-    man.will_write(tune_yaml)
-    from ..core.io import atomic_write_text
+    from ..output.rundir import write_text
 
-    atomic_write_text(tune_yaml, yaml.safe_dump(_resolved_tune(spec), sort_keys=False))
+    write_text(run / "tune.yaml", yaml.safe_dump(_resolved_tune(spec), sort_keys=False), man, during_run=False)
     man.will_write(run / JOURNAL)
     return Folder(run, man, False)
 

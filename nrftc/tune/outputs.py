@@ -18,14 +18,16 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
 from pathlib import Path
 from typing import Any
 
-from ..core.io import atomic_path, atomic_write_text, md_text, to_builtin
+from ..core.io import atomic_path, md_text, to_builtin
 from ..experiment.scorecard import TOLERANCE
+from ..output.rundir import write_text, writing
 from ..sweep import results as res
 from .objective import failed_trial
 from .study import Setup, trial_config
@@ -59,7 +61,7 @@ def merge_trials(out: Path, keep: set[int], meta: dict[str, Any]) -> Path | None
             idx.append(i)
     idx.sort(key=lambda i: (trial[i], t.column("point_id")[i].as_py()))
     t = t.take(pa.array(idx, type=pa.int64())).replace_schema_metadata({META_KEY: json.dumps(meta).encode()})
-    with atomic_path(out / TRIALS, suffix=".parquet") as tmp:
+    with writing(out / TRIALS), atomic_path(out / TRIALS, suffix=".parquet") as tmp:
         pq.write_table(t, tmp)
     for s in shards:
         s.unlink(missing_ok=True)
@@ -294,12 +296,12 @@ def _write_pareto(setup: Setup, study, out: Path, man) -> list[str]:
     """Write ``pareto.csv`` (the front, tracking ascending) and return its ``report.md`` section."""
     spec = setup.spec
     front = sorted(study.best_trials, key=lambda t: t.values[0])
-    man.will_write(out / "pareto.csv")
-    with atomic_path(out / "pareto.csv", suffix=".csv") as tmp, open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["trial", *[p.name for p in spec.params], "tracking", "chattering"])
-        for t in front:
-            w.writerow([t.number, *[t.params[p.name] for p in spec.params], *t.values])
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(["trial", *[p.name for p in spec.params], "tracking", "chattering"])
+    for t in front:
+        w.writerow([t.number, *[t.params[p.name] for p in spec.params], *t.values])
+    write_text(out / "pareto.csv", text.getvalue(), man)
     lines = [
         "## Pareto front (tracking vs chattering)",
         "",
@@ -365,9 +367,7 @@ def write_outputs(setup: Setup, study, out: Path, man, pick: str | None) -> list
             f"# nrftc tune {spec.name}: trial {chosen.number}, {_params(chosen.params)}, objective "
             f"{', '.join(f'{v:.6g}' for v in chosen.values)}\n"
         )
-        man.will_write(out / "best.yaml")
-        atomic_write_text(out / "best.yaml", head + yaml.safe_dump(cfg, sort_keys=False))
-        files.append(out / "best.yaml")
+        files.append(write_text(out / "best.yaml", head + yaml.safe_dump(cfg, sort_keys=False), man))
         feas = "" if chosen.user_attrs.get("feasible", True) else " (INFEASIBLE: no trial met every constraint)"
         lines += [
             "## Chosen trial",
@@ -405,9 +405,7 @@ def write_outputs(setup: Setup, study, out: Path, man, pick: str | None) -> list
         if t.user_attrs.get("violations"):
             note = (note + "; " if note else "") + "broken: " + ", ".join(t.user_attrs["violations"])
         lines.append(f"| {t.number} | {t.state.name.lower()} | {_params(t.params)} | {v} | {md_text(note)} |")
-    man.will_write(out / "report.md")
-    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
-    files.append(out / "report.md")
+    files.append(write_text(out / "report.md", "\n".join(lines) + "\n", man))
     return files
 
 
