@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..core.exceptions import SimulationError
+from .engines.base import contact_recorder
 from .port import STATUS_OK, State
 
 __all__ = ["Diverged", "SimulatedRobot"]
@@ -62,7 +63,7 @@ class SimulatedRobot:
         self._k = 0
         self._no_f = np.zeros(0)
         self._zero_tau = np.zeros(self.nv)
-        self._contacts = getattr(backend, "record_contacts", None)  # an engine with contacts logs them per row
+        self._contacts = contact_recorder(backend)  # an engine with contacts logs them per row
         self._steps = 0
         self._written = -1  # the row whose command is logged
         self._hold = self._zero_tau  # the torque the plant holds until the next read

@@ -21,12 +21,13 @@ where ``tau`` is the torque given to :meth:`PlantBackend.apply` (zero-order hold
 :meth:`nrftc.simulation.arm.Plant.external_torque` at the backend's current stage state: a backend calls it
 wherever its integrator evaluates the dynamics (every RK4 stage), or documents that it holds it over
 a step. The configuration and velocity are in the order of the controller's (reduced) Pinocchio model:
-a backend whose engine orders joints differently maps them.
+a backend whose engine orders joints differently maps them. A backend with contacts also offers
+``record_contacts`` (:func:`contact_recorder`), which fills the log's contact columns.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
 
@@ -74,6 +75,23 @@ class PlantBackend(Protocol):
             divergence test).
         """
         ...
+
+
+ContactRecorder = Callable[..., None]
+"""``record(buf, k, now=False)``: an engine's contacts written into row k of the log buffers ``buf`` (the log's
+``contact_force`` (3,) [N], ``contacts`` and ``contact_depth`` [m] columns); ``now``: from the backend's current
+state (the last row), else from the state at the start of the step that just began."""
+
+
+def contact_recorder(backend: PlantBackend) -> ContactRecorder | None:
+    """The backend's contact recorder, or None: the seam's one optional part.
+
+    A backend whose engine has contacts (MuJoCo with a scene) offers ``record_contacts``, a
+    :data:`ContactRecorder` (or None when its model has no contacts); the simulated robot calls it at every
+    logged row. Every other backend leaves the log's contact columns zero and needs nothing.
+    """
+    record = getattr(backend, "record_contacts", None)
+    return record if callable(record) else None
 
 
 @dataclass
@@ -133,4 +151,4 @@ def _as_mapping(context: Any) -> Mapping[str, Any]:
     return out
 
 
-__all__ = ["Engine", "EngineContext", "PlantBackend"]
+__all__ = ["ContactRecorder", "Engine", "EngineContext", "PlantBackend", "contact_recorder"]
