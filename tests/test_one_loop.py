@@ -178,7 +178,7 @@ def test_connect_is_refused_for_a_robot_that_is_no_plant_process(tmp_path):
 
 
 def test_robot_plugins_are_a_registry_of_the_base():
-    assert sorted(ROBOTS)[:2] == ["loopback", "sim"]
+    assert {"loopback", "sim", "ur", "franka"} <= set(ROBOTS)
     with pytest.raises(TypeError):
         ROBOTS.register("bad", object)  # type: ignore[arg-type]
     assert issubclass(ROBOTS["sim"], RobotPlugin)

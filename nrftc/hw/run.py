@@ -104,7 +104,8 @@ def stop_plant(proc: subprocess.Popen | None) -> None:
 
 def run_one(exp: Any, ctrl: Any, address: tuple[str, int] | None, duration: float, limits: SafetyLimits,
             settings: LoopSettings, timeout: float = 0.01, rt: bool = False,
-            say: Echo | None = None, robot: RobotPlugin | None = None) -> tuple[Any, LoopResult]:  # fmt: skip
+            say: Echo | None = None, robot: RobotPlugin | None = None,
+            robot_ip: str | None = None) -> tuple[Any, LoopResult]:  # fmt: skip
     """One controller through the loop on a robot; return ``(SimulationLog, LoopResult)``.
 
     Args:
@@ -112,7 +113,8 @@ def run_one(exp: Any, ctrl: Any, address: tuple[str, int] | None, duration: floa
         address: the loopback plant's (host, port) (a robot plug-in that needs one), else None.
         limits, settings: the safety filter's and the loop's; timeout: the silence that stops the loop [s].
         rt: SCHED_FIFO during the loop (:func:`~nrftc.hw.timing.realtime`); say: a one-line message once connected.
-        robot: the :class:`~nrftc.hw.robots.RobotPlugin` (None: the loopback plant).
+        robot: the :class:`~nrftc.hw.robots.RobotPlugin` (None: the loopback plant); robot_ip: the arm's address for a
+            robot on the network (``--robot-ip``), else None.
     """
     from .robots import LoopbackPlugin, RobotContext
 
@@ -121,7 +123,7 @@ def run_one(exp: Any, ctrl: Any, address: tuple[str, int] | None, duration: floa
     n = round(duration / sim.control_dt) + 1
     ts = np.arange(n) * sim.control_dt
     table = exp.reference_samples(ts)
-    ctx = RobotContext(exp, n, ctrl.name, address, timeout)
+    ctx = RobotContext(exp, n, ctrl.name, address, timeout, robot_ip)
     port = plugin.open(ctx)
     rec = plugin.recorder(ctx, port)
     effort = rb.effort_limit if sim.torque_limits is None else np.minimum(rb.effort_limit, sim.torque_limits)
@@ -290,6 +292,7 @@ def hw_run(
     realtime: bool = False,
     echo: Echo | None = None,
     backend: str = "loopback",
+    robot_ip: str | None = None,
 ) -> HwRunResult:
     """Run an experiment's controllers through the real-time loop on a robot; write the run directory.
 
@@ -304,24 +307,35 @@ def hw_run(
         compare_sim: also simulate each controller for the same duration and put its ``rms_after`` (and the ratio)
             in the ``loop`` section.
         echo: one-line progress messages (default: none).
-        backend: the robot, a name of :data:`~nrftc.hw.robots.ROBOTS` (``loopback``, ``sim``, or one a plug-in file
-            registered).
+        backend: the robot, a name of :data:`~nrftc.hw.robots.ROBOTS` (``loopback``, ``sim``, ``ur``, ``franka``, or
+            one a plug-in file registered).
+        robot_ip: the arm controller's address (an IPv4/IPv6 literal or a host name), for a robot on the network
+            (:attr:`~nrftc.hw.robots.RobotPlugin.needs_address`: required there, refused elsewhere).
 
     Returns:
         :class:`HwRunResult`. A signal (SIGINT, SIGTERM) is raised again after the files are written.
 
     Raises:
-        ConfigError: ``backend`` names no robot (the message lists them), or a controller name that is not there.
+        ConfigError: ``backend`` names no robot (the message lists them), a controller name that is not there, a
+            missing, refused or malformed ``robot_ip``, or the robot's own refusal
+            (:meth:`~nrftc.hw.robots.RobotPlugin.preflight`: its vendor package missing, a model that is not that
+            arm): all before any file is written.
     """
     from ..core.io import to_builtin
     from ..experiment.config import load_experiment
     from ..output.manifest import RunManifest, stop_status
     from ..output.rundir import make_run_dir
-    from .robots import ROBOTS
+    from .robots import ROBOTS, parse_robot_ip
 
     if backend not in ROBOTS:
         raise ConfigError("--backend", backend, f"one of the robots {sorted(ROBOTS)}")
     robot = ROBOTS[backend]()
+    if robot.needs_address and robot_ip is None:
+        raise ConfigError("--backend", backend, "needs --robot-ip ADDR, the arm controller's address")
+    if robot_ip is not None and not robot.needs_address:
+        raise ConfigError("--robot-ip", robot_ip, f"--backend {backend} takes no address (only a robot on the "
+                          f"network does: {sorted(k for k in ROBOTS if ROBOTS[k].needs_address)})")  # fmt: skip
+    robot_ip = None if robot_ip is None else parse_robot_ip(robot_ip)
     if connect is not None and not robot.needs_plant:
         raise ConfigError("--connect", f"{connect[0]}:{connect[1]}", f"a robot that is a serve-plant process "
                           f"(--backend loopback), not --backend {backend}")  # fmt: skip
@@ -330,6 +344,7 @@ def hw_run(
     exp = load_experiment(config, ov)
     duration = float(exp.sim.T)
     ctrls = pick_controllers(exp, controller)
+    robot.preflight(exp, robot_ip)
     limits, settings = limits or SafetyLimits(), settings or LoopSettings()
     import yaml
 
@@ -344,7 +359,7 @@ def hw_run(
             say(f"plant process {proc.pid} on {connect[0]}:{connect[1]}")
         status, why, metrics, files, interrupt = _loops(
             exp, ctrls, connect, duration, limits, settings, timeout, realtime, compare_sim, run_dir, manifest,
-            cfg_text, (html, figures), load, say, robot,
+            cfg_text, (html, figures), load, say, robot, robot_ip,
         )  # fmt: skip
     except BaseException as err:
         status, why = stop_status(err)
@@ -361,7 +376,8 @@ def hw_run(
 
 
 def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare_sim, run_dir, manifest, cfg_text,
-           outputs, load, say, robot) -> tuple[str, str, dict, list[Path], BaseException | None]:  # fmt: skip
+           outputs, load, say, robot,
+           robot_ip=None) -> tuple[str, str, dict, list[Path], BaseException | None]:  # fmt: skip
     """Every controller's loop (each log written as it ends), then the other files; the final status and why."""
     from ..experiment.run import log_metrics
     from ..output.manifest import stop_status
@@ -379,7 +395,7 @@ def _loops(exp, ctrls, address, duration, limits, settings, timeout, rt, compare
     for ctrl in ctrls:
         say(f"{ctrl.name}: running the loop for {duration:g} s")
         try:
-            log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt, say, robot)
+            log, res = run_one(exp, ctrl, address, duration, limits, settings, timeout, rt, say, robot, robot_ip)
         except (KeyboardInterrupt, Terminated) as err:  # before the loop started: nothing commanded, no log
             (status, why), interrupt = stop_status(err), err
             break
