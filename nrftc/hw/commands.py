@@ -29,7 +29,7 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help=_SET_HELP)
 
     h = sub.add_parser("hw", help="run controllers on a robot through the real-time loop")
-    hs = h.add_subparsers(dest="hw_command", metavar="HW_COMMAND", parser_class=type(h))
+    hs = h.add_subparsers(dest="hw_command", metavar="HW_COMMAND", parser_class=backend_help_parser(type(h)))
     r = hs.add_parser("run", help="an experiment's controllers on a robot, into a run directory")
     r.add_argument("config", help="experiment YAML (e.g. configs/paper_table2.yaml)")
     r.add_argument(
@@ -37,7 +37,15 @@ def add_parsers(sub: Any) -> None:
         default="loopback",
         metavar="NAME",
         help="the robot: loopback (an `nrftc serve-plant` process, default), sim (the config's plant in this "
-        "process, paced by the loop), or one a --plugin file registers (nrftc.hw.robots.register_robot)",
+        "process, paced by the loop), ur (a UR e-Series arm, ur_rtde), franka (a Franka FR3 / Panda, pylibfranka), "
+        "or one a --plugin file registers (nrftc.hw.robots.register_robot); `nrftc hw run --backend NAME --help` "
+        "adds that robot's requirements",
+    )
+    r.add_argument(
+        "--robot-ip",
+        metavar="ADDR",
+        help="the arm controller's address (an IPv4/IPv6 literal or a host name): required by --backend ur and "
+        "franka, refused by the others",
     )
     r.add_argument("--duration", type=float, help="seconds of loop per controller (default: the config's sim.T)")
     r.add_argument("--controller", metavar="NAME", help="run only this controller (default: every one, in order)")
@@ -63,6 +71,49 @@ def add_parsers(sub: Any) -> None:
         "default; refused without the privilege (a warning, normal priority). --no-realtime: never ask",
     )
     _fault_args(r, "passed to the plant process it starts: ")
+
+
+def backend_help_parser(base: type[argparse.ArgumentParser]) -> type[argparse.ArgumentParser]:
+    """``hw run``'s parser class: a subclass of ``base`` whose help, when the command line names ``--backend NAME``
+    (before or after ``--help``), ends with that robot's own section (:meth:`~nrftc.hw.robots.RobotPlugin.describe`:
+    its requirements, what it has and has not been tested on)."""
+
+    class BackendHelpParser(base):  # type: ignore[misc, valid-type]
+        backend_hint: str | None = None
+
+        def parse_known_args(self, args: Any = None, namespace: Any = None) -> Any:
+            """Note the ``--backend`` of ``args`` (default ``sys.argv[1:]``) for the help, then parse as ``base``."""
+            self.backend_hint = _backend_named(list(sys.argv[1:] if args is None else args))
+            return super().parse_known_args(args, namespace)
+
+        def format_help(self) -> str:
+            """The general help, then the named robot's section."""
+            text = super().format_help()
+            name = self.backend_hint
+            if name is None:
+                return text
+            from .robots import ROBOTS
+
+            if name not in ROBOTS:
+                known = sorted(ROBOTS)
+                return text + (f"\n--backend {name}: no built-in robot of that name (built-in: {known}; a --plugin "
+                               "file's robots are known once it is loaded, when the command runs)\n")  # fmt: skip
+            return text + f"\n{ROBOTS[name].describe()}\n"
+
+    return BackendHelpParser
+
+
+def _backend_named(argv: list[str]) -> str | None:
+    """The last ``--backend NAME`` / ``--backend=NAME`` before ``--`` in ``argv``, or None."""
+    name = None
+    for i, a in enumerate(argv):
+        if a == "--":
+            break
+        if a == "--backend" and i + 1 < len(argv):
+            name = argv[i + 1]
+        elif a.startswith("--backend="):
+            name = a.partition("=")[2]
+    return name
 
 
 def _fault_args(p: Any, prefix: str = "") -> None:
@@ -135,7 +186,7 @@ def cmd_hw(args: Any) -> int:
             overrides=args.set, force=args.force, html=not args.no_html,
             figures=False if args.no_figures else None, limits=limits, settings=settings,
             plant_args=plant_args, compare_sim=not args.no_compare_sim, timeout=args.timeout_ms / 1e3,
-            realtime=args.realtime, echo=echo, backend=args.backend,
+            realtime=args.realtime, echo=echo, backend=args.backend, robot_ip=args.robot_ip,
         )  # fmt: skip
     except (RobotSilent, ProtocolError, RuntimeError) as err:
         print(f"nrftc: error: {err}", file=sys.stderr)
@@ -144,4 +195,4 @@ def cmd_hw(args: Any) -> int:
     return exit_code(result.status)
 
 
-__all__ = ["add_parsers", "cmd_hw", "cmd_serve_plant"]
+__all__ = ["add_parsers", "backend_help_parser", "cmd_hw", "cmd_serve_plant"]
