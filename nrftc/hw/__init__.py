@@ -9,6 +9,9 @@ module                     what
 :mod:`.wire`               the UDP protocol of ``nrftc serve-plant`` and :class:`LoopbackRobot`
 :mod:`.loop`               :class:`LoopRunner`: any nrftc controller on a RobotInterface, then a safe stop
 :mod:`.plant_server`       ``nrftc serve-plant``: the configured plant, paced at the wall clock, on UDP
+:mod:`.robots`             :data:`~.robots.ROBOTS`: the robots ``hw run --backend`` drives (loopback, sim, ur, franka)
+:mod:`.ur`                 :class:`~.ur.URRobot`: a UR e-Series arm under direct torque (ur_rtde, ``nrftc[ur]``)
+:mod:`.franka`             :class:`~.franka.FrankaRobot`: a Franka FR3 / Panda (pylibfranka, ``nrftc[franka]``)
 :mod:`.run`                ``nrftc hw run``: the loop into a normal run directory
 :mod:`.commands`           the two commands' options and handlers
 =========================  ============================================================================
