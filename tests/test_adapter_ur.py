@@ -180,7 +180,7 @@ def test_connect_checks_the_controller_then_opens_rtde_and_the_watchdog(ur, exp)
     state = robot.connect()
     want = ["DashboardClient", "dashboard.connect", "polyscopeVersion", "isInRemoteControl", "dashboard.disconnect",
             "RTDEReceiveInterface", "getRobotMode", "getSafetyStatusBits", "getTimestamp", "getActualQ", "getActualQd",
-            "getTargetMoment", "RTDEControlInterface", "setWatchdog"]  # fmt: skip
+            "getTargetMoment", "RTDEControlInterface", "setWatchdog", "kickWatchdog"]  # fmt: skip
     assert ur.names() == want
     assert ur.args("DashboardClient") == [(HOST,)] and ur.args("dashboard.connect") == [(2000,)]
     assert ur.args("RTDEReceiveInterface") == [(HOST, 500.0)] and ur.args("RTDEControlInterface") == [(HOST, 500.0)]
@@ -197,7 +197,7 @@ def test_each_cycle_reads_a_new_sample_and_its_seq_comes_from_the_controllers_cl
         robot.write(np.zeros(6))
         st = robot.read()
         assert st.seq == k and st.t == pytest.approx(0.002 * k)
-    assert ur.names().count("directTorque") == ur.names().count("kickWatchdog") == 3
+    assert ur.names().count("directTorque") == ur.names().count("kickWatchdog") - 1 == 3  # and one at connect
     assert robot.stats() == {"ur_commands": 3, "ur_waits": 0, "ur_repeated_samples": 0}
 
 
@@ -392,7 +392,7 @@ def test_hw_run_on_the_fake_arm_end_to_end(ur, tmp_path, capsys):
     names = ur.names()
     # connect, n x (read, write), the safe stop (50 periods of 2 ms, written after the last row), stop
     assert names.index("setWatchdog") < names.index("directTorque")
-    assert names.count("directTorque") == n + 51 and names.count("kickWatchdog") == n + 51
+    assert names.count("directTorque") == n + 51 and names.count("kickWatchdog") == n + 51 + 1
     assert names[-4:] == ["servoStop", "stopScript", "control.disconnect", "receive.disconnect"]
     # what reached the controller for each row: the loop's torque (after the safety filter) minus the model gravity
     model = load_experiment(UR5, UR_SET).robot.model

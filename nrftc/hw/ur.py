@@ -11,7 +11,7 @@ port           ur_rtde
                ``isInRemoteControl()``; ``rtde_receive.RTDEReceiveInterface(host, 1 / period)`` (the arm must be
                running: robot mode 7, no protective or emergency stop); ``rtde_control.RTDEControlInterface(host,
                1 / period)`` (uploads ur_rtde's control script; the arm is not commanded before the first
-               ``write``); ``setWatchdog(1 / timeout)``
+               ``write``); ``setWatchdog(1 / timeout)``, ``kickWatchdog()``
 ``read()``     ``getTimestamp()`` (the controller's clock [s]: ``seq = round((ts - ts0) / period)``),
                ``getActualQ()`` [rad], ``getActualQd()`` [rad/s], ``getTargetMoment()`` [N m]; the safety status
                bits and the program's runtime state (a stop raises :class:`URError` with the reason)
@@ -210,6 +210,7 @@ class URRobot:
                               "Remote Control on and no other program running?") from None  # fmt: skip
             if not self._c.setWatchdog(1.0 / self.timeout):
                 raise URError(f"--robot-ip {host}: ur_rtde's setWatchdog({1.0 / self.timeout:g} Hz) failed")
+            self._c.kickWatchdog()  # the first command comes a few ms later
         except BaseException:
             self.stop()
             raise
