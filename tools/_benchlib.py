@@ -112,3 +112,54 @@ def load_average() -> str:
         return f"{os.getloadavg()[0]:.1f}"
     except OSError:  # pragma: no cover
         return "?"
+
+
+#: the C++ floor's arm names (its JSON keys) by the benchmarks' arm names and by the number of joints
+CXX_ARMS = {"two_link": "planar2", "ur5": "ur5", "panda": "panda", 2: "planar2", 6: "ur5", 7: "panda"}
+
+
+class CxxFloor:
+    """The perf floor's C++ build (``<floor>/cxx/``: the same tight step and 10 s RK4 loop on Pinocchio's C++ API),
+    an optional comparator: built once by its ``run.sh`` (minutes; g++ and the ``pin`` wheel's headers), then
+    its binary run once per timing round, so its figures are measured side by side with the toolkit's.
+
+    Args:
+        work: the build folder (the binary ``floor`` and its exported ``models/``).
+    """
+
+    def __init__(self, work: Path):
+        self.work = work
+
+    @classmethod
+    def find(cls, folder: Path | None) -> tuple[CxxFloor | None, str | None]:
+        """The built C++ floor of the perf floor's ``folder``, or None and the one line saying why not."""
+        import shutil
+        import subprocess
+
+        script = folder / "cxx" / "run.sh" if folder is not None else None
+        if script is None or not script.is_file():
+            return None, "note: no C++ floor (the perf floor's cxx/run.sh): its columns are skipped"
+        if shutil.which("g++") is None or shutil.which("bash") is None:
+            return None, "note: the C++ floor needs g++ and bash to build: its columns are skipped"
+        work = Path(os.environ.get("NRFTC_CXX_FLOOR_DIR") or Path.home() / ".cache" / "nrftc" / "cxx-floor")
+        env = {**os.environ, "NRFTC_CXX_FLOOR_DIR": str(work), "PYTHON": sys.executable}
+        if not (work / "floor").is_file():
+            print(f"building the C++ floor into {work} (once: minutes) ...", file=sys.stderr, flush=True)
+        try:  # it builds if needed, exports the arms, then times one step: the build is what is wanted here
+            done = subprocess.run(["bash", str(script), "1"], env=env, capture_output=True, text=True, timeout=1800)
+        except subprocess.TimeoutExpired:
+            return None, "note: the C++ floor did not build within 30 minutes: its columns are skipped"
+        if done.returncode != 0 or not (work / "floor").is_file():
+            why = (done.stderr.strip().splitlines() or ["no output"])[-1]
+            return None, f"note: the C++ floor did not build ({why}): its columns are skipped"
+        return cls(work), None
+
+    def measure(self, steps: int) -> dict[str, dict[str, float]]:
+        """One run of the binary: per arm (``planar2``, ``ur5``, ``panda``) ``step_us`` (median over ``steps``
+        steps) [us] and ``run_s``, the wall time of its 10 s RK4 closed loop [s]."""
+        import json
+        import subprocess
+
+        out = subprocess.run([str(self.work / "floor"), str(self.work / "models"), str(steps)], capture_output=True,
+                             text=True, check=True, timeout=600).stdout  # fmt: skip
+        return json.loads(out.strip().splitlines()[-1])

@@ -10,6 +10,9 @@
 * ``floor``: optional, an external comparator: the perf floor's own ``tight`` step (its ``ctrl.py``,
   ``--floor DIR`` or found as :func:`_benchlib.floor_dir` says), on its own model of the same arm,
   when that folder exists; without it its columns are skipped (one line says so).
+* ``C++``: optional, the perf floor's C++ build (its ``cxx/``: the same tight step on Pinocchio's C++ API with
+  Eigen, -O3), built once (minutes, into ``$NRFTC_CXX_FLOOR_DIR`` or ``~/.cache/nrftc/cxx-floor``) and run once
+  per round between the others; its ratio is nrftc's step over the C++ step (the limit: issue 31's goal is 2x).
 
 All run interleaved, round by round, in one process; the ratios (median over rounds of the
 per-round ratio) are the figures that count on a shared machine.
@@ -209,6 +212,9 @@ def main() -> int:
     floor = bl.load_floor(fdir) if fdir else None
     if (note := bl.floor_note(fdir)) is not None:
         print(note)
+    cxx, cxx_note = bl.CxxFloor.find(fdir)
+    if cxx_note is not None:
+        print(cxx_note)
     n = args.steps
     out = []
     for name in args.arms:
@@ -247,7 +253,14 @@ def main() -> int:
                     fstep(fq[k], fv[k], 0.3)
 
             fns.append(run_floor)
+        cxx_rounds: list[dict] = []
+        if cxx is not None:  # its own timing of n steps, once per round between the others
+            fns.append(lambda cxx=cxx, rounds=cxx_rounds: rounds.append(cxx.measure(n)))
         times = bl.interleaved(fns, args.rounds)
+        if cxx is not None:
+            times.pop()  # the binary's own figures count, not its process's wall time
+            arm = bl.CXX_ARMS[name]
+            times.append([r[arm]["step_us"] * n / 1e6 for r in cxx_rounds])
         us = [statistics.median(t) / n * 1e6 for t in times]
         ratios = [bl.ratio(times[0], t) for t in times[1:]]
         out.append((name, robot.nv, ",".join(robot.task.axes), us, ratios, worst))
@@ -256,11 +269,15 @@ def main() -> int:
     head = f"{'arm':<9} {'nv':>2} {'task':<16} {'nrftc':>7} {'tight':>7} {'ratio':>6}"
     if floor is not None:
         head += f" {'floor':>7} {'ratio':>6}"
+    if cxx is not None:
+        head += f" {'C++':>7} {'ratio':>6}"
     print(head + "  same tau (rel)")
     for name, nv, task, us, ratios, worst in out:
         line = f"{name:<9} {nv:>2} {task:<16} {us[0]:>7.1f} {us[1]:>7.1f} {ratios[0]:>6.2f}"
         if floor is not None:
             line += f" {us[2]:>7.1f} {ratios[1]:>6.2f}"
+        if cxx is not None:
+            line += f" {us[-1]:>7.2f} {ratios[-1]:>6.2f}"
         print(line + f"  {worst:.1e}")
     print(
         f"(us per step, median of {args.rounds} interleaved rounds x {n} steps; ratio = nrftc / comparator, median "

@@ -23,6 +23,10 @@ Usage::
 
     python tools/bench_sim.py [CONFIG ...] [--rounds 5] [--floor DIR] [--controller NAME] [--split] [--engine NAME]
 
+With the perf floor's C++ build (its ``cxx/``, built once: minutes, into ``$NRFTC_CXX_FLOOR_DIR`` or
+``~/.cache/nrftc/cxx-floor``) it also runs that binary once per round: its 10 s RK4 closed loop of the tight
+law on Pinocchio's C++ API, scaled to the config's T; the ratio is the toolkit's run over the C++ run.
+
 Default configs: configs/paper_table2.yaml, configs/ur5_circle_pose.yaml, configs/panda_figure8.yaml.
 """
 
@@ -62,12 +66,16 @@ def main() -> int:
     floor = bl.load_floor(fdir) if fdir else None
     if (note := bl.floor_note(fdir)) is not None:
         print(note)
+    cxx, cxx_note = bl.CxxFloor.find(fdir)
+    if cxx_note is not None:
+        print(cxx_note)
     print(
         f"{'config':<18} {'controller':<8} {'T [s]':>5} {'wall [s]':>8} {'x real':>7} {'us/step':>7}"
         + (f" {'floor [s]':>9} {'ratio':>6}" if floor else "")
         + (f" {'ctrl us':>7} {'rest us':>7}" if args.split else "")
         + (f" {'fl rk4 us':>9} {'rest ratio':>10}" if args.split and floor else "")
         + (f" {args.engine + ' [s]':>12} {'ratio':>6}" if args.engine else "")
+        + (f" {'C++ [s]':>8} {'ratio':>6}" if cxx else "")
     )
     for cfg in configs:
         path = ROOT / cfg if not Path(cfg).is_absolute() else cfg
@@ -113,7 +121,15 @@ def main() -> int:
                     fns.append(run_floor_rk4)
             if exp_e is not None:
                 fns.append(lambda i=i, exp_e=exp_e: exp_e.simulate(exp_e.build_controllers()[i]))
+            cxx_rounds: list[dict] = []
+            if cxx is not None:  # its own 10 s RK4 run, once per round between the others
+                fns.append(lambda cxx=cxx, rounds=cxx_rounds: rounds.append(cxx.measure(1000)))
             times = bl.interleaved(fns, args.rounds)
+            if cxx is not None:
+                times.pop()  # the binary's own figure counts, not its process's wall time
+                # its loop is 10 s long: scaled to this config's T (both are 1 kHz loops)
+                scale = exp.sim.T / 10.0
+                times.append([r[bl.CXX_ARMS[exp.robot.nv]]["run_s"] * scale for r in cxx_rounds])
             log = last["log"]
             wall = statistics.median(times[0])
             T = float(log.t[-1]) if len(log.t) else 0.0
@@ -130,7 +146,10 @@ def main() -> int:
                     fl = statistics.median(times[2]) / exp.sim.n_control * 1e6
                     line += f" {fl:>9.1f} {bl.ratio(rest, times[2]):>10.2f}"
             if exp_e is not None:
-                line += f" {statistics.median(times[-1]):>12.3f} {bl.ratio(times[-1], times[0]):>6.2f}"
+                k = -2 if cxx is not None else -1
+                line += f" {statistics.median(times[k]):>12.3f} {bl.ratio(times[k], times[0]):>6.2f}"
+            if cxx is not None:
+                line += f" {statistics.median(times[-1]):>8.3f} {bl.ratio(times[0], times[-1]):>6.2f}"
             print(line + status, flush=True)
     print(
         f"(median of {args.rounds} interleaved rounds; ratio = toolkit / floor, median of the per-round ratios; "
