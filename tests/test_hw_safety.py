@@ -67,15 +67,31 @@ def test_position_and_velocity_guards_with_margin():
 
 
 def test_stop_torque_is_damping_ramped_to_zero_and_clamped():
-    f = make(SafetyLimits(damping=4.0), effort=(10.0, 1.0))
+    f = make(SafetyLimits(damping=4.0, rate=INF), effort=(10.0, 1.0))
     out = np.zeros(2)
     v = np.array([1.0, 1.0])
-    f.stop_torque(v, 0, 4, out)
+    assert not f.stop_torque(v, 0, 4, out)
     assert out.tolist() == [-4.0, -1.0]  # -D v, the second clamped
-    f.stop_torque(v, 2, 4, out)
+    assert not f.stop_torque(v, 2, 4, out)
     assert out.tolist() == [-2.0, -1.0]
-    f.stop_torque(v, 4, 4, out)
+    assert f.stop_torque(v, 4, 4, out)  # the ramp is over and the command is zero: done
     assert out.tolist() == [0.0, 0.0]
+
+
+def test_stop_torque_goes_through_the_rate_limit():
+    f = make(SafetyLimits(damping=4.0), effort=(10.0, 1.0))  # 1 N m per 1 ms cycle
+    f.reset(np.array([8.0, 0.0]))
+    out = np.zeros(2)
+    v = np.array([1.0, 1.0])
+    assert not f.stop_torque(v, 0, 4, out)
+    assert out.tolist() == [7.0, -1.0]  # towards -D v = [-4, -1], 1 N m per cycle
+    steps = [out.copy()]
+    i = 1
+    while not f.stop_torque(v, i, 4, out):
+        steps.append(out.copy())
+        i += 1
+    assert out.tolist() == [0.0, 0.0] and i == 7  # 8 N m at 1 N m per cycle: 8 commands, past the 4-step ramp
+    assert np.abs(np.diff(steps, axis=0)).max() <= 1.0 + 1e-12
 
 
 @pytest.mark.parametrize(

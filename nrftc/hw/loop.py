@@ -5,15 +5,18 @@ safety filter as its guard and a real-time monitor, then a safe stop.
 :class:`~nrftc.simulation.port.RobotInterface` for N cycles::
 
     state = robot.connect()
+    safety.reset(G(q0))                           the filter's initial state: the model's gravity torque at the
+                                                  first measured q (finite, inside its limits), else zero
     every cycle:  state = robot.read()            (or the host's Pacer.wait() first, when the robot does not
                                                   own the clock)
                   freshness, lost samples, status the monitor: the watchdog, seq, the robot's status
-                  safety.check_state(q, v)        position and velocity guards
+                  safety.check_state(q, v, tau_measured, f)   finite, position, speed, torque, force guards
                   tau = controller.compute(...)   the law (timed)
-                  safety.torque(tau, out)         NaN guard, clamp, rate limit, low-pass
+                  safety.torque(tau, out)         NaN guard, low-pass, rate limit, the clamp last
                   robot.write(out)
                   the log row                     the Recorder's (the same rows as a simulation's)
-    then:         the safe stop: -D v ramped to zero over stop_time, robot.stop()
+    then:         the safe stop: the target -D v ramped to zero over stop_time (zero when v is not finite or the
+                  robot went silent) through the same rate limit and clamp until the command is zero, robot.stop()
 
 Whatever ends the loop (the last cycle, a guard, a silent robot, an exception of the law, N consecutive
 missed deadlines, SIGINT or SIGTERM) goes through the safe stop; nothing escapes the loop with the motors
@@ -25,6 +28,7 @@ allocates nothing that outlives a cycle (tests/test_hw_loop.py counts it with ``
 from __future__ import annotations
 
 import gc
+import math
 import time
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -96,6 +100,11 @@ class LoopRunner:
         reference: a :class:`~nrftc.simulation.loop.ReferenceTable` with a row per robot tick (row k: t = k period).
         buffers: the log's :func:`~nrftc.simulation.log.log_buffers` (N rows: the most cycles run).
         settings: :class:`LoopSettings`.
+
+    The safety filter starts from a torque computed here, never one the robot reports: the gravity torque of the
+    controller's model (``controller.robot.gravity_torque(q)``, :meth:`nrftc.model.robot.Robot.gravity_torque`) at
+    the first measured q when that q is finite, of size nq and inside the position limits, else (or for a law
+    without a robot model) zero; the first cycle's state check then stops a run whose first state is bad.
     """
 
     def __init__(
@@ -149,13 +158,15 @@ class LoopRunner:
                 gc.enable()
             gc.unfreeze()
             raise
-        self.safety.reset(state.tau_measured)
+        self._loop.state = state  # the safe stop starts from it if on_connect raises
+        gone = False
         try:
+            self.safety.reset(self.initial_torque(state))
             if on_connect is not None:
                 on_connect(state)
             rows, reason = self._cycles(state)
         except RobotSilent as err:
-            rows, reason = self._loop.rows, f"robot silent: {err}"
+            rows, reason, gone = self._loop.rows, f"robot silent: {err}", True
         except (KeyboardInterrupt, SystemExit) as err:
             rows, reason, interrupt = self._loop.rows, "stopped by SIGINT", err
         except Exception as err:  # the law (or a user's adapter) raised: stop safely, report it
@@ -163,7 +174,7 @@ class LoopRunner:
         except BaseException as err:  # Terminated (SIGTERM, SIGHUP): stop safely, then let the caller raise it
             rows, reason, interrupt = self._loop.rows, str(err) or type(err).__name__, err
         finally:
-            self._safe_stop()
+            self._safe_stop(gone)
             if was:
                 gc.enable()
             gc.unfreeze()
@@ -180,22 +191,54 @@ class LoopRunner:
         loop.monitor = _RealTime(self.robot, self.stats, self.settings, len(self.ref.xd), state)
         return loop.run(state, self.n)
 
-    def _safe_stop(self) -> None:
-        """``-D v`` ramped to zero over ``stop_time`` from the newest state, then ``robot.stop()``; never raises."""
+    def initial_torque(self, state: State) -> np.ndarray:
+        """The safety filter's initial state (nv,) [N m] for the first ``state`` (see the class docstring): the
+        controller model's gravity torque at its q, or zero."""
+        zero = np.zeros(self.robot.nv)
+        gravity = getattr(getattr(self.controller, "robot", None), "gravity_torque", None)
+        if gravity is None:
+            return zero
+        safety, q = self.safety, np.asarray(state.q, dtype=float)
+        if q.shape != (safety.nq,) or not np.isfinite(q).all():
+            return zero
+        if (q < safety.q_lower).any() or (q > safety.q_upper).any():
+            return zero
+        try:
+            g = np.asarray(gravity(q), dtype=float)
+        except Exception:  # a model that cannot evaluate this q: start from zero, the state check decides
+            return zero
+        return g if g.shape == zero.shape and np.isfinite(g).all() else zero
+
+    def _safe_stop(self, gone: bool = False) -> None:
+        """The safe stop, then ``robot.stop()``; never raises.
+
+        Each step's command is :meth:`~nrftc.hw.safety.SafetyFilter.stop_torque`: the target ``-D v`` from the
+        newest state, ramped to zero over ``stop_time``, or zero when v is not finite or the state is ``gone``
+        (the robot went silent: no more reads, the host paces), through the rate limit and the clamp from the
+        last command that left, until the command is zero (at most ``max |tau| / rate`` after the ramp).
+        """
         robot, safety = self.robot, self.safety
         steps = max(1, round(safety.limits.stop_time / robot.period))
+        # the ramp's steps + 1, then the rate limit's from the largest command the ramp can reach (|prev| + steps x
+        # step) down to zero: the loop ends by the filter's "done", the bound is a guard
+        most = 2 * steps + 2 + math.ceil(float(np.abs(safety.prev).max(initial=0.0)) / safety.step)
         tau = self._tau
         try:
-            state = self._loop.state
-            v = np.zeros(robot.nv) if state is None else np.array(state.v)
-            for i in range(steps + 1):
-                safety.stop_torque(v, i, steps, tau)
+            state = None if gone else self._loop.state
+            v = None if state is None else state.v
+            for i in range(most):
+                done = safety.stop_torque(v, i, steps, tau)
                 robot.write(tau)
-                if i < steps:
-                    if not robot.owns_clock:
-                        time.sleep(robot.period)
-                    v = np.array(robot.read().v)
-        except BaseException:  # a silent robot, a second signal: go straight to stop()
+                if done:
+                    break
+                if gone or not robot.owns_clock:
+                    time.sleep(robot.period)
+                if not gone:
+                    try:
+                        v = robot.read().v
+                    except Exception:  # silent, or a broken sample: the state is gone, ramp down to zero
+                        gone, v = True, None
+        except BaseException:  # a failed write, a second signal: go straight to stop()
             pass
         finally:
             try:

@@ -229,6 +229,16 @@ class Robot:
         q = input_array("Robot.jacobian6", "q", q, (self.nq,), f"nq of {self.name}")
         return pin.computeFrameJacobian(self.model, self.data, q, self.ee_frame_id, _td.LWA)
 
+    def gravity_torque(self, q: np.ndarray) -> np.ndarray:
+        """The joint torque (nv,) [N m or N] that holds the arm still against gravity at q (nq,) [rad or m]:
+        G(q) of the joint-space dynamics, ``pin.computeGeneralizedGravity`` with the model's gravity vector.
+
+        Raises:
+            InputError: q of another shape than (nq,), or not finite.
+        """
+        q = input_array("Robot.gravity_torque", "q", q, (self.nq,), f"nq of {self.name}")
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
     def task_dynamics(self, q: np.ndarray, v: np.ndarray, *, with_cx: bool = True) -> TaskDynamics:
         """Operational-space terms at (q, v): ``x, xdot, J, Jdot_v, Dx, Cx, Gx`` and more.
 

@@ -5,9 +5,9 @@ Every run of a controller goes through it, simulated or on a robot::
     state = robot.connect()
     every cycle k:  (monitor.wait(); state = robot.read())     after the first: the next state
                     monitor.begin(k, state)                     freshness, lost samples, the robot's status
-                    guard.check_state(q, v)                     position and velocity guards
+                    guard.check_state(q, v, tau_measured, f)    the measured state: finite, inside its guards
                     tau = controller.compute(t, q, v, xd, ...)  the law, on what the robot reports
-                    out = guard.torque(tau)                     NaN guard, clamp, rate limit, low-pass
+                    out = guard.torque(tau)                     NaN guard, low-pass, rate limit, the clamp last
                     robot.write(out)
                     the log row (Recorder)                      the controller's terms, the state, the torques
                     monitor.end(k, compute time)                timing, missed deadlines
@@ -42,8 +42,11 @@ class Guard(Protocol):
 
     saturated: bool
 
-    def check_state(self, q: np.ndarray, v: np.ndarray) -> str | None:
-        """None if the measured state (q (nq,), v (nv,)) may be controlled, else the reason (one line)."""
+    def check_state(
+        self, q: np.ndarray, v: np.ndarray, tau_measured: np.ndarray | None = None, f: np.ndarray | None = None
+    ) -> str | None:
+        """None if the measured state (q (nq,), v (nv,), tau_measured (nv,) [N m], the sensed force f (m,) or empty)
+        may be controlled, else the reason (one line)."""
         ...
 
     def torque(self, tau: np.ndarray, out: np.ndarray) -> str | None:
@@ -116,8 +119,8 @@ class ControlLoop:
                 state = self.state = read()
             if monitor is not None and (why := monitor.begin(k, state)) is not None:
                 return k, why
-            q, v, seq = state.q, state.v, state.seq
-            if guard is not None and (why := guard.check_state(q, v)) is not None:
+            q, v, seq, f = state.q, state.v, state.seq, state.f_ext
+            if guard is not None and (why := guard.check_state(q, v, state.tau_measured, f)) is not None:
                 return k, f"{why} at t = {state.t:.3f} s"
             if poses is not None:
                 xd = poses[seq]
@@ -126,7 +129,6 @@ class ControlLoop:
             else:
                 xd = XD[seq]
             xd_dot = XDD[seq]
-            f = state.f_ext
             fc = f if len(f) else None
             if monitor is not None:
                 c0 = _now()
