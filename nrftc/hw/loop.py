@@ -28,7 +28,6 @@ allocates nothing that outlives a cycle (tests/test_hw_loop.py counts it with ``
 from __future__ import annotations
 
 import gc
-import math
 import time
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -219,9 +218,7 @@ class LoopRunner:
         """
         robot, safety = self.robot, self.safety
         steps = max(1, round(safety.limits.stop_time / robot.period))
-        # the ramp's steps + 1, then the rate limit's from the largest command the ramp can reach (|prev| + steps x
-        # step) down to zero: the loop ends by the filter's "done", the bound is a guard
-        most = 2 * steps + 2 + math.ceil(float(np.abs(safety.prev).max(initial=0.0)) / safety.step)
+        most = safety.stop_length(steps)  # the loop ends on the filter's "done"; this bounds it
         tau = self._tau
         try:
             state = None if gone else self._loop.state

@@ -160,7 +160,8 @@ class SafetyFilter:
             raise ValueError("SafetyFilter: q_lower is above q_upper")
         self.q_lo = self.q_lower + lim.q_margin
         self.q_hi = self.q_upper - lim.q_margin
-        self.v_max = np.where(np.isinf(v_lim), math.inf, v_lim * lim.v_fraction)  # no limit: no guard (not inf x 0)
+        self.v_max = np.full(nv, math.inf)  # a joint with no velocity limit has no speed guard (and no inf x 0)
+        np.multiply(v_lim, lim.v_fraction, out=self.v_max, where=np.isfinite(v_lim))
         self.period = float(period)
         self.clamp = np.minimum(self.effort, TORQUE_CEILING)
         self.tau_max = self.clamp * lim.tau_factor if math.isfinite(lim.tau_factor) else np.full(nv, math.inf)
@@ -317,6 +318,13 @@ class SafetyFilter:
         self.saturated = bool(np.count_nonzero(self._okt))
         prev[:] = out
 
+    def stop_length(self, n: int) -> int:
+        """The most steps a safe stop with a ramp of n steps can take from the command that left last: the ramp's
+        n, then the rate limit's from the largest command the ramp can reach (``max |prev| + n * step``) down to
+        zero, and two to spare (rounding). :meth:`stop_torque` says "done" by then (a bound for the caller's loop).
+        """
+        return 2 * n + 2 + math.ceil(float(np.abs(self.prev).max(initial=0.0)) / self.step)
+
     def stop_torque(self, v: np.ndarray | None, i: int, n: int, out: np.ndarray) -> bool:
         """The safe stop's command at its step i (0, 1, ...) of a ramp of n steps into ``out`` (nv,) [N m].
 
@@ -327,13 +335,16 @@ class SafetyFilter:
         Returns:
             True when the stop is done: the ramp is over (i >= n) and the command is zero.
         """
-        target = self._target
+        target, ok = self._target, self._okt
         scale = -self.limits.damping * max(0.0, 1.0 - i / max(n, 1))
-        if v is None or np.shape(v) != (self.nv,) or not np.isfinite(v).all() or scale == 0.0:
+        if v is None or scale == 0.0 or v.shape != target.shape or np.count_nonzero(np.isfinite(v, out=ok)) < len(v):
             target[:] = 0.0
-        else:
-            with np.errstate(over="ignore"):  # a huge finite v: +-inf, which the clamp bounds
-                np.multiply(v, scale, out=target)
+        else:  # -D v (1 - i/n), v first cut where the product would pass twice the ceiling (the clamp's result is
+            # the same, and the product cannot overflow)
+            cut = 2.0 * TORQUE_CEILING / abs(scale)
+            np.minimum(v, cut, out=target)
+            np.maximum(target, -cut, out=target)
+            target *= scale
         self._limit(target, out)
         return i >= n and not np.count_nonzero(out)
 
