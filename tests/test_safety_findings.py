@@ -260,3 +260,25 @@ def test_nan_tau_measured_at_connect_fails_the_hw_run_not_complete(tmp_path):
     assert "tau_measured is not finite" in run_json["message"], run_json["message"]
     assert loop["status"] == "stopped" and "tau_measured is not finite" in loop["reason"]
     assert loop["non_finite_commands"] == 0
+
+
+def test_the_initial_state_is_the_models_gravity_torque_or_zero(paper):
+    """What the fix rests on: ``LoopRunner.initial_torque`` is G(q) of the controller's model at a finite q inside
+    the limits (``Robot.gravity_torque``), and zero for a NaN q or one beyond the limits."""
+    from nrftc.core.exceptions import InputError
+
+    exp, ctrl = paper
+    rb = exp.robot
+    np.testing.assert_allclose(rb.gravity_torque(exp.q0), gravity(exp, exp.q0), rtol=0, atol=1e-12)
+    with pytest.raises(InputError, match="q"):
+        rb.gravity_torque(np.zeros(3))
+    safety = SafetyFilter(rb.effort_limit, rb.q_lower, rb.q_upper, rb.velocity_limit, exp.sim.control_dt)
+    table = exp.reference_samples(np.arange(3) * exp.sim.control_dt)
+    runner = LoopRunner(LyingArm(exp), ctrl, safety, table, log_buffers(3, rb.task.m, rb.nq, rb.nv))
+
+    def first(q):
+        return runner.initial_torque(State(0.0, np.array(q, float), np.zeros(2), np.full(2, 5000.0)))
+
+    np.testing.assert_array_equal(first(exp.q0), rb.gravity_torque(exp.q0))  # never the reported 5000 N m
+    assert first([np.nan, 0.0]).tolist() == [0.0, 0.0]
+    assert first([4.0, 0.0]).tolist() == [0.0, 0.0]  # beyond the +-pi limit of joint 0

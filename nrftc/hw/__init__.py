@@ -4,7 +4,7 @@
 module                     what
 =========================  ============================================================================
 :mod:`.interface`          :class:`RobotInterface` (connect, read, write, stop, period) and its :class:`State`
-:mod:`.safety`             :class:`SafetyFilter`: guards, NaN guard, clamp, rate limit, low-pass, safe stop
+:mod:`.safety`             :class:`SafetyFilter`: state guards, NaN guard, low-pass, rate limit, clamp (last), safe stop
 :mod:`.timing`             :class:`Pacer` (absolute deadlines, sleep then spin), :class:`CycleStats`
 :mod:`.wire`               the UDP protocol of ``nrftc serve-plant`` and :class:`LoopbackRobot`
 :mod:`.loop`               :class:`LoopRunner`: any nrftc controller on a RobotInterface, then a safe stop

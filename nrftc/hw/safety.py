@@ -27,8 +27,9 @@ it towards ``prev`` (if ``r > E >= prev``, the result ``E`` lies in ``[prev, r]`
 both intervals: the clamp and the rate limit never conflict, and no case exists where one must win. No NaN
 can reach the rate limit (the law's torque is checked finite; the stop's target is built from finite values),
 every bound is finite (``|prev| <= E <= TORQUE_CEILING``), and ``max``/``min`` against finite bounds map
-``+-inf`` (an overflow of a huge but finite input) to a bound: the result is finite. ``tests/test_safety_
-properties.py`` checks the three over 10,000 seeded adversarial sequences.
+``+-inf`` to a bound: the result is finite (the low-pass ``prev + alpha (tau - prev)`` of a finite tau is finite:
+``|prev| <= 1e9`` is far below half an ulp of the largest double). The property tests
+(``tests/test_safety_properties.py``) check the three over 10,000 seeded adversarial sequences.
 
 The initial state is a torque nrftc computed, never one the robot reports (a reported NaN or 5000 N m would
 otherwise seed the rate limit): :class:`~nrftc.hw.loop.LoopRunner` passes the controller model's gravity torque
@@ -125,6 +126,7 @@ class SafetyFilter:
         limits: :class:`SafetyLimits`.
 
     Attributes:
+        nq, nv: the sizes; effort, q_lower, q_upper, v_limit: the limits as given (arrays, validated).
         clamp: the effort clamp (nv,) [N m] every command stays within.
         step: the largest change of a command per cycle [N m], ``rate * period``.
         prev: the last command that left (nv,) [N m] (the rate limit's and the low-pass's state).
