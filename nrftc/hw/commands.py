@@ -21,7 +21,14 @@ def add_parsers(sub: Any) -> None:
     """Add ``serve-plant`` and ``hw`` (with ``hw run``) to the ``nrftc`` subcommands ``sub``."""
     s = sub.add_parser("serve-plant", help="serve a config's plant on UDP, paced at the wall clock (docs/hardware.md)")
     s.add_argument("config", help="experiment YAML (its plant, start state, sim.dt and control_dt)")
-    s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    s.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1; another needs "
+                   "--allow-remote)")  # fmt: skip
+    s.add_argument(
+        "--allow-remote",
+        action="store_true",
+        help="let --host be a non-loopback address: the protocol is not authenticated, anyone who can read its "
+        "datagrams can drive the plant (docs/hardware.md)",
+    )
     s.add_argument("--port", type=int, default=0, help="UDP port (default 0: any free port, printed on stdout)")
     s.add_argument("--realtime", action="store_true", help="ask for SCHED_FIFO (needs the privilege; else a warning)")
     _fault_args(s)
@@ -84,8 +91,10 @@ def cmd_serve_plant(args: Any) -> int:
     """``nrftc serve-plant``: serve until SIGINT/SIGTERM (or ``--sessions``)."""
     from ..experiment.config import load_experiment
     from .plant_server import FaultSettings, serve_plant
+    from .wire import check_host
 
     try:
+        check_host(args.host, args.allow_remote)
         faults = FaultSettings(args.drop, args.delay_ms, args.seed, args.watchdog_ms / 1e3)
     except ValueError as err:
         return _bad(str(err))
@@ -95,7 +104,7 @@ def cmd_serve_plant(args: Any) -> int:
         return _bad(f"--sessions {args.sessions}: expected at least 1")
     exp = load_experiment(args.config, args.set)
     try:
-        return serve_plant(exp, args.host, args.port, faults, args.realtime, args.sessions)
+        return serve_plant(exp, args.host, args.port, faults, args.realtime, args.sessions, args.allow_remote)
     except OSError as err:
         return _bad(f"--host {args.host} --port {args.port}: cannot listen ({err.strerror or err})")
 
