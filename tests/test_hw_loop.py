@@ -25,12 +25,13 @@ class FakeRobot:
     owns_clock = True
     nq, nv = NQ, NV
 
-    def __init__(self, period=1e-3, silent_at=None, on_read=None, real_time=True, frozen_at=None):
+    def __init__(self, period=1e-3, silent_at=None, on_read=None, real_time=True, frozen_at=None, stale_at=None):
         self.period = period
         self.silent_at = silent_at
         self.on_read = on_read
         self.real_time = real_time
         self.frozen_at = frozen_at  # from this read on, the same sample again and again
+        self.stale_at = stale_at  # from this read on, the same sample, its arrival time too (a driver that hangs)
         self.state = State(0.0, np.zeros(NQ), np.full(NV, 0.5), np.zeros(NV), STATUS_OK, 0, np.zeros(M), 0)
         self.written: list[np.ndarray] = []
         self.keep = False
@@ -48,6 +49,8 @@ class FakeRobot:
         if self.silent_at is not None and self.reads >= self.silent_at:
             raise RobotSilent(0.01, "no state")
         st = self.state
+        if self.stale_at is not None and self.reads >= self.stale_at:
+            return st
         if self.frozen_at is not None and self.reads >= self.frozen_at:
             st.received_ns = time.monotonic_ns()
             return st
@@ -150,6 +153,76 @@ def test_the_watchdog_stops_a_host_paced_loop_whose_state_stops_changing():
     assert robot.stopped == 1
 
 
+def test_a_host_paced_robot_whose_state_stops_aging_safe_stops():
+    """A driver that hangs hands out the same sample, arrival time and all: the watchdog measures on the host's
+    clock (it measured on the sample's, which never moved: only the miss counter stopped such a run, and not with
+    a large ``abort_after``)."""
+    robot = FakeRobot(real_time=False, stale_at=30)
+    robot.owns_clock = False
+    res = runner(robot, StubLaw(), n=200, settings=LoopSettings(watchdog=0.01, abort_after=10_000)).run()
+    assert res.status == "stopped" and ("has not changed for" in res.reason or "ms old" in res.reason), res.reason
+    assert 30 <= res.rows <= 30 + 12 and robot.stopped == 1
+
+
+def test_sequence_jump_is_never_complete():
+    """seq jumps from 286 past the reference's end: a safe stop (it ended "ok" after 287 of 2001 cycles), with the
+    lost samples counted as the misses they are."""
+
+    def jump(reads):
+        if reads == 287:
+            robot.state.seq = 10**6
+
+    robot = FakeRobot(real_time=False, on_read=jump)
+    r = runner(robot, StubLaw(), n=2001)
+    r.ref = ReferenceTable(np.zeros((2001, M)), np.zeros((2001, M)), np.zeros((2001, M)), None)
+    res = r.run()
+    assert res.status == "stopped" and res.rows == 287, (res.status, res.rows)
+    assert "jumped from 286 to 1000001" in res.reason and "the abort after 20" in res.reason
+    assert res.stats["seq_jumps"] == 1 and res.stats["lost_samples"] == 10**6 - 286
+    assert robot.stopped == 1
+
+
+def test_a_small_jump_is_counted_and_the_run_goes_on():
+    def skip(reads):
+        if reads == 50:
+            robot.state.seq += 5  # 5 samples lost (fewer than abort_after in a row)
+
+    robot = FakeRobot(real_time=False, on_read=skip)
+    res = runner(robot, StubLaw(), n=100).run()
+    assert (res.status, res.rows) == ("ok", 100)
+    assert res.stats["seq_jumps"] == 1 and res.stats["lost_samples"] == 5
+
+
+def test_stream_restart_at_zero_is_refused():
+    """A robot that owns the clock starts its seq again at 0 mid-run: refused at once (it ran on, the reference
+    started over)."""
+
+    def restart(reads):
+        if reads == 100:
+            robot.state.seq = -1  # the read adds 1: seq 0
+
+    robot = FakeRobot(real_time=False, on_read=restart)
+    res = runner(robot, StubLaw(), n=300).run()
+    assert res.status == "stopped" and res.rows == 100, (res.status, res.rows, res.reason)
+    assert "seq went back (0 after 99)" in res.reason and res.stats["seq_restarts"] == 1
+    assert robot.stopped == 1
+
+
+def test_repeats_up_to_max_seq_faults_are_tolerated_and_counted():
+    def repeat(reads):
+        if reads in (40, 80):
+            robot.state.seq -= 1  # the same sample again
+
+    robot = FakeRobot(real_time=False, on_read=repeat)
+    res = runner(robot, StubLaw(), n=200).run()
+    assert res.status == "stopped" and res.rows == 40 and "seq repeated (39 after 39)" in res.reason, res.reason
+    robot = FakeRobot(real_time=False, on_read=repeat)
+    res = runner(robot, StubLaw(), n=200, settings=LoopSettings(max_seq_faults=2)).run()
+    assert (res.status, res.rows, res.stats["seq_repeats"], res.stats["seq_restarts"]) == ("ok", 200, 2, 0)
+    with pytest.raises(ValueError, match="max_seq_faults"):
+        LoopSettings(max_seq_faults=-1)
+
+
 def test_a_stalled_law_counts_overruns_and_the_abort_fires():
     robot = FakeRobot(period=1e-3)
     res = runner(robot, StubLaw(sleep=5e-3), n=500, settings=LoopSettings(abort_after=20)).run()
@@ -169,6 +242,80 @@ def test_a_signal_in_the_loop_safe_stops_and_is_kept_for_the_caller(exc):
     res = runner(robot, StubLaw(), n=50).run()
     assert isinstance(res.interrupt, exc) and res.status == "stopped" and res.rows == 30
     assert robot.stopped == 1
+
+
+JUMPY = '''
+import time
+
+import numpy as np
+
+from nrftc.hw.robots import RobotPlugin, register_robot
+from nrftc.simulation.port import STATUS_OK, State
+
+
+class Jumpy:
+    """Holds the start state; host-paced; its seq jumps from 286 to 1,000,000."""
+
+    owns_clock = False
+
+    def __init__(self, exp):
+        self.nq, self.nv, self.period = exp.plant_model.nq, exp.plant_model.nv, exp.sim.control_dt
+        q, v = np.array(exp.q0, float), np.array(exp.v0, float)
+        self.st = State(0.0, q, v, np.zeros(self.nv), STATUS_OK, 0, np.zeros(0), time.monotonic_ns())
+
+    def connect(self):
+        return self.st
+
+    def read(self):
+        st = self.st
+        st.seq = 10**6 if st.seq == 286 else st.seq + 1
+        st.t, st.received_ns = st.seq * self.period, time.monotonic_ns()
+        return st
+
+    def write(self, tau):
+        pass
+
+    def stop(self):
+        pass
+
+    def stats(self):
+        return {}
+
+
+class JumpyPlugin(RobotPlugin):
+    def open(self, ctx):
+        return Jumpy(ctx.exp)
+
+
+register_robot("jumpy", JumpyPlugin, replace=True)
+'''
+
+
+def test_hw_run_whose_robot_jumps_past_the_end_fails_and_exits_1(tmp_path, capsys):
+    """``nrftc hw run`` on a robot whose seq jumps past the reference's end after 287 of 2001 cycles: ``failed``,
+    exit 1 (it said ``complete``, exit 0)."""
+    import json
+    from pathlib import Path
+
+    from nrftc.cli import main
+    from nrftc.hw.robots import ROBOTS
+
+    plugin = tmp_path / "jumpy.py"
+    plugin.write_text(JUMPY)
+    config = Path(__file__).resolve().parents[1] / "configs" / "paper_table2.yaml"
+    out = tmp_path / "run"
+    try:
+        code = main(["hw", "run", str(config), "--backend", "jumpy", "--plugin", str(plugin), "--controller",
+                     "NRFTC", "--duration", "2", "--no-html", "--no-figures", "--no-compare-sim", "--no-realtime",
+                     "--quiet", "--out", str(out)])  # fmt: skip
+    finally:
+        ROBOTS.pop("jumpy")  # the registry is the process's: leave it as it was
+    printed = capsys.readouterr()
+    assert code == 1, printed
+    run = json.loads((out / "run.json").read_text())
+    assert run["status"] == "failed" and "jumped from 286 to 1000000" in run["message"]
+    loop = json.loads((out / "metrics.json").read_text())["NRFTC"]["loop"]
+    assert loop["cycles"] == 287 and loop["seq_jumps"] == 1 and loop["status"] == "stopped"
 
 
 def test_the_hot_path_allocates_nothing_that_outlives_a_cycle():

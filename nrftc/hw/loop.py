@@ -7,7 +7,8 @@ safety filter as its guard and a real-time monitor, then a safe stop.
     state = robot.connect()
     every cycle:  state = robot.read()            (or the host's Pacer.wait() first, when the robot does not
                                                   own the clock)
-                  freshness, lost samples, status the monitor: the watchdog, seq, the robot's status
+                  freshness, seq, status          the monitor: the watchdog, jumps (lost samples), repeats
+                                                  and restarts of seq, the robot's status
                   safety.check_state(q, v)        position and velocity guards
                   tau = controller.compute(...)   the law (timed)
                   safety.torque(tau, out)         NaN guard, clamp, rate limit, low-pass
@@ -46,21 +47,32 @@ class LoopSettings:
     """The loop's settings.
 
     Attributes:
-        abort_after: consecutive missed deadlines that abort the run (libfranka aborts after 20 lost packets).
+        abort_after: consecutive missed deadlines that abort the run, samples lost in a gap of the robot's ``seq``
+            included: a jump of that many at once stops at the jump (libfranka aborts after 20 lost packets,
+            ``communication_constraints_violation``).
         spin: the host pacer's spin window [s] (robots that do not own the clock).
         watchdog: the longest time [s] the robot's state may stay the same (its ``seq`` unchanged) before a safe stop
-            (a robot that owns the clock raises :class:`~nrftc.simulation.port.RobotSilent` from ``read`` itself).
+            (a robot that owns the clock raises :class:`~nrftc.simulation.port.RobotSilent` from ``read`` itself),
+            and the oldest a state may be when the loop gets it (``now - received_ns``).
+        max_seq_faults: states tolerated per run whose ``seq`` is not above the newest seen, a repeat (the same
+            ``seq`` again from a robot that owns the clock: a duplicate) or a restart (``seq`` going back: a stream
+            that restarted, or a reordered datagram); one more safe-stops. Default 0: the first one stops, as
+            libfranka never controls on a state that is not newer than the last it took. Each tolerated one runs
+            a cycle on that older sample.
     """
 
     abort_after: int = 20
     spin: float = 200e-6
     watchdog: float = 0.01
+    max_seq_faults: int = 0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.abort_after, int) and self.abort_after >= 1):
             raise ValueError(f"--abort-after {self.abort_after!r}: expected an integer >= 1")
         if not (self.watchdog > 0):
             raise ValueError(f"watchdog = {self.watchdog!r}: expected a number of seconds > 0")
+        if not (isinstance(self.max_seq_faults, int) and self.max_seq_faults >= 0):
+            raise ValueError(f"max_seq_faults = {self.max_seq_faults!r}: expected an integer >= 0")
 
 
 @dataclass
@@ -120,6 +132,7 @@ class LoopRunner:
         self.stats = CycleStats(self.n, robot.period)
         self._tau = np.zeros(robot.nv)
         self._loop = ControlLoop(robot, controller, reference, self.rec, guard=safety)
+        self._monitor: _RealTime | None = None
 
     @property
     def ref_index(self) -> np.ndarray:
@@ -168,6 +181,8 @@ class LoopRunner:
                 gc.enable()
             gc.unfreeze()
         stats = self.stats.summary()
+        if self._monitor is not None:
+            stats.update(self._monitor.counts())
         counted = getattr(robot, "stats", None)  # an adapter written before the port had stats() counts nothing
         if counted is not None:
             stats.update(counted())
@@ -177,7 +192,7 @@ class LoopRunner:
     def _cycles(self, state: State) -> tuple[int, str]:
         """The hot loop: the one control loop with the safety filter and the real-time monitor."""
         loop = self._loop
-        loop.monitor = _RealTime(self.robot, self.stats, self.settings, len(self.ref.xd), state)
+        loop.monitor = self._monitor = _RealTime(self.robot, self.stats, self.settings, len(self.ref.xd), state)
         return loop.run(state, self.n)
 
     def _safe_stop(self) -> None:
@@ -206,8 +221,15 @@ class LoopRunner:
 
 class _RealTime:
     """The loop's real-time monitor (:class:`~nrftc.simulation.cycles.Monitor`): the host's pacer for a robot that
-    does not own the clock, the watchdog on an unchanged state, lost samples, the robot's status, the end of the
-    reference, and the cycle statistics with the abort after ``abort_after`` consecutive missed deadlines."""
+    does not own the clock; the robot's ``seq`` (jumps: lost samples, counted and aborting after ``abort_after`` in
+    a row; repeats and restarts: counted, ``max_seq_faults`` tolerated); the watchdog on an unchanged or old state;
+    the robot's status; the end of the reference; and the cycle statistics with the abort after ``abort_after``
+    consecutive missed deadlines.
+
+    Attributes:
+        jumps, repeats, restarts: the states whose ``seq`` skipped ahead, repeated (from a robot that owns the clock)
+            or went back.
+    """
 
     def __init__(self, robot: RobotInterface, stats: CycleStats, settings: LoopSettings, n_ref: int, first: State):
         self.stats, self.n_ref, self.abort_after = stats, n_ref, settings.abort_after
@@ -215,10 +237,16 @@ class _RealTime:
         self.pacer = None if robot.owns_clock else Pacer(robot.period, settings.spin)
         if self.pacer is not None:
             self.pacer.start()
+        self.owns_clock, self.max_faults = robot.owns_clock, settings.max_seq_faults
         self.last_seq = first.seq - 1
         self.watchdog_ns, self.fresh_ns = round(settings.watchdog * 1e9), _now()
         self.start = self.lost = 0
+        self.jumps = self.repeats = self.restarts = 0
         self.t = 0.0
+
+    def counts(self) -> dict[str, int]:
+        """The sequence counts for the ``loop`` section: ``seq_jumps``, ``seq_repeats``, ``seq_restarts``."""
+        return {"seq_jumps": self.jumps, "seq_repeats": self.repeats, "seq_restarts": self.restarts}
 
     def wait(self) -> None:
         """The host paces a robot that does not own the clock."""
@@ -227,16 +255,38 @@ class _RealTime:
 
     def begin(self, k: int, state: State) -> str | None:
         """None to run cycle k on ``state``, or why to stop ("" when the reference is over)."""
-        start = self.start = state.received_ns or _now()
+        now = _now()
+        self.start = state.received_ns or now
         seq, last = state.seq, self.last_seq
-        self.lost = seq - last - 1 if seq > last else 0
-        if seq != last:
-            self.fresh_ns = start
-        elif start - self.fresh_ns > self.watchdog_ns:  # the watchdog: the same sample for too long
-            return (
-                f"the robot's state has not changed for {(start - self.fresh_ns) / 1e6:.1f} ms at t = {state.t:.3f} s"
-            )
-        self.last_seq = seq
+        self.lost = 0
+        if seq > last:
+            lost = seq - last - 1
+            if lost:
+                self.jumps += 1
+                if self.stats.run + lost >= self.abort_after:  # stop at the gap (it may pass the reference's end)
+                    run = self.stats.lose(lost)
+                    return (
+                        f"{run} consecutive missed deadlines (the abort after {self.abort_after}): the robot's seq "
+                        f"jumped from {last} to {seq} ({lost} samples lost) at t = {state.t:.3f} s"
+                    )
+                self.lost = lost
+            self.last_seq, self.fresh_ns = seq, now
+        else:
+            if seq < last or self.owns_clock:  # a host-paced robot's read may return the same sample: not a fault
+                what = "went back" if seq < last else "repeated"
+                if seq < last:
+                    self.restarts += 1
+                else:
+                    self.repeats += 1
+                if self.repeats + self.restarts > self.max_faults:
+                    return (
+                        f"the robot's seq {what} ({seq} after {last}) at t = {state.t:.3f} s: "
+                        f"{self.repeats + self.restarts} states not newer than the last (tolerated: {self.max_faults})"
+                    )
+            if (age := now - self.fresh_ns) > self.watchdog_ns:  # the watchdog: no newer sample for too long
+                return f"the robot's state has not changed for {age / 1e6:.1f} ms at t = {state.t:.3f} s"
+        if k and state.received_ns and now - state.received_ns > self.watchdog_ns:
+            return f"the robot's state is {(now - state.received_ns) / 1e6:.1f} ms old at t = {state.t:.3f} s"
         if seq >= self.n_ref:
             return ""  # the reference (the run's duration) is over
         if state.status != STATUS_OK:

@@ -133,6 +133,15 @@ class CycleStats:
         self.run = run if over > 0 else 0  # an on-time cycle ends the run (after the lost samples before it)
         return run
 
+    def lose(self, lost: int) -> int:
+        """Count ``lost`` samples (a gap in the sequence numbers) before a cycle that does not run (the loop stops at
+        the gap): each is a miss; return the run of consecutive misses with them."""
+        self.lost += lost
+        self.missed += lost
+        self.run += lost
+        self.longest_run = max(self.longest_run, self.run)
+        return self.run
+
     def summary(self) -> dict[str, Any]:
         """The run's statistics (JSON-ready).
 
