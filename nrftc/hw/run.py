@@ -177,8 +177,8 @@ def loop_report(metrics: dict[str, dict], load: str) -> str:
         "",
         "| controller | status | cycles [-] | missed deadlines [-] | missed share [-] | longest miss run [-] | "
         "compute p50 / p99 / p99.9 / max [us] | period error p50 / p99 / p99.9 / max [us] | plant late / lost / "
-        "dropped [-] | RMS after / simulated [-] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "dropped [-] | rejected by the plant / ignored by the loop [-] | RMS after / simulated [-] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, mt in metrics.items():
         lp = mt.get("loop")
@@ -192,24 +192,37 @@ def loop_report(metrics: dict[str, dict], load: str) -> str:
         plant = f"{lp.get('plant_late_commands', '-')} / {lp.get('plant_lost_commands', '-')} / " + str(
             lp.get("plant_dropped", "-")
         )
+        rejected, ignored = wire_faults(lp)
         lines.append(
             f"| {md_text(name)} | {lp['status']} | {lp['cycles']} | {lp['missed_deadlines']} | "
             f"{lp['missed_fraction']:.4f} | {lp['longest_miss_run']} | {pct(lp['compute_us'])} | "
-            f"{pct(lp['period_error_us'])} | {plant} | {ratio} |"
+            f"{pct(lp['period_error_us'])} | {plant} | {rejected} / {ignored} | {ratio} |"
         )
     lines += [
         "",
         "Missed deadlines: cycles whose command was written more than a period after their state arrived, plus the "
         "plant's samples the loop never saw (missed share: over cycles + those). Period error: |interval between "
         "consecutive states - period|. Plant late / lost / dropped: commands after their tick, never received, dropped "
-        "by the fault injector. Torque-saturated steps (above) count the safety filter's clamp and rate limit "
-        "(docs/hardware.md).",
+        "by the fault injector. Rejected by the plant: datagrams it refused (another sender, no session nonce, "
+        "replayed, future, non-finite, malformed; `plant_rejected_*` in metrics.json); ignored by the loop: states "
+        "of another size, header or session (`states_ignored_*`) and states whose seq repeated or went back "
+        "(`seq_repeats`, `seq_restarts`). Torque-saturated steps (above) count the safety filter's clamp and rate "
+        "limit (docs/hardware.md).",
     ]
     stops = [f"- {md_text(name)}: {md_text(mt['loop']['reason'])}" for name, mt in metrics.items()
              if mt.get("loop", {}).get("reason")]  # fmt: skip
     if stops:
         lines += ["", "Safe stops:", "", *stops]
     return "\n".join(lines) + "\n"
+
+
+def wire_faults(loop: dict[str, Any]) -> tuple[str, str]:
+    """The datagrams the plant rejected and the states the loop ignored or refused (repeats, restarts), from a
+    ``loop`` section: two counts as text, ``-`` where the robot counts none (not a loopback plant)."""
+    rejected = [v for k, v in loop.items() if k.startswith("plant_rejected_")]
+    ignored = [v for k, v in loop.items() if k.startswith("states_ignored_")]
+    seq = loop.get("seq_repeats", 0) + loop.get("seq_restarts", 0)
+    return (str(sum(rejected)) if rejected else "-"), str(sum(ignored) + seq)
 
 
 def machine_load() -> str:
@@ -419,9 +432,12 @@ def _summary(name: str, mt: dict, axes: Sequence[str]) -> str:
                 f"{a}=" + ("-" if r is None else f"{r:.3g}") for a, r in zip(axes, lp["rms_after_ratio"], strict=True)
             )
             track += f" (loop / simulated: {ratios})"
+    rejected, ignored = wire_faults(lp)
+    wire = "" if rejected in ("-", "0") else f"; {rejected} datagrams rejected by the plant"
+    wire += "" if ignored == "0" else f"; {ignored} states ignored by the loop"
     return (
         f"{head}{track}; {lp['missed_deadlines']} of {lp['ticks']} deadlines missed; period error p99 "
-        f"{lp['period_error_us']['p99']:.1f} us; compute p99 {lp['compute_us']['p99']:.1f} us"
+        f"{lp['period_error_us']['p99']:.1f} us; compute p99 {lp['compute_us']['p99']:.1f} us{wire}"
     )
 
 
