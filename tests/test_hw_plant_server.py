@@ -192,6 +192,20 @@ def test_a_second_hello_does_not_take_over_a_live_session(exp):
     assert plant.error is None and plant.server.sessions == 2
 
 
+def test_a_client_of_a_busy_plant_says_so(plant):
+    """A second LoopbackRobot while a session is live: busy welcomes until its connect timeout, then one line."""
+    robot = plant.robot()
+    robot.connect()
+    late = plant.robot(connect_timeout=0.3)
+    with pytest.raises(RobotSilent, match=r"is busy with another session .*takes a new session once that one ends"):
+        late.connect()
+    late.stop()
+    cycles(robot, 5, [0.0, 0.0])
+    robot.stop()
+    assert 2 <= plant.server.counts["refused_hellos"] <= 4  # one hello every 0.1 s
+    assert plant.server.counts["foreign"] == 0  # the busy client's stop() sent nothing: it had no session
+
+
 def test_a_flood_of_hellos_does_not_kill_serve_plant(plant):
     """8,000 fitting hellos from another process over 4 s during a session (a plant that handles a hello by calling
     itself dies of RecursionError after about 1,000): refused and counted; the plant lives, the session runs on."""
@@ -328,7 +342,6 @@ def test_host_0000_needs_allow_remote(exp):
 FORGER = r"""
 import os, secrets, signal, socket, struct, sys, time
 port = int(sys.argv[1])
-os.nice(19)  # a local process of normal standing, below the loop and the plant (real-time priority)
 signal.signal(signal.SIGTERM, lambda *a: sys.exit(0))
 s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 head = struct.Struct("<4sHHIIqqQ")
@@ -361,7 +374,8 @@ def hw_run_metrics(port: int, out: Path) -> dict:
 def test_a_flood_of_forged_commands_does_not_change_the_tracking(tmp_path):
     """``nrftc hw run`` against ``nrftc serve-plant``, undisturbed, then while another process floods the plant's port
     with forged commands (a command's layout, a guessed nonce, 50 N m; and garbage behind the magic): the tracking
-    error within 10 % of the undisturbed run's, every forged datagram counted in the run's ``loop`` section."""
+    error within 10 % of the undisturbed run's, the forged datagrams counted in the run's ``loop`` section (the
+    forger's own count covers its whole life, also before and after the session) and in the plant's last line."""
     plant = serve_plant("--realtime", "--sessions", "2")
     try:
         port = int(plant.stdout.readline().strip().rpartition(":")[2])
@@ -383,8 +397,8 @@ def test_a_flood_of_forged_commands_does_not_change_the_tracking(tmp_path):
     print(f"forged datagrams sent {sent} (the forger's whole life), counted in the run's loop section {forged} "
           f"({loop['plant_rejected_foreign']} foreign, {loop['plant_rejected_bad']} bad)")  # fmt: skip
     print(f"missed deadlines calm {calm['loop']['missed_deadlines']}, flooded {loop['missed_deadlines']}")
-    # the tracking error: max |e| after the first second (the issue's metric); the RMS is printed too, it moves
-    # with the machine's other load (missed deadlines) by up to 20 % between two undisturbed runs at a load of 7
+    # the tracking error: max |e| after the first second; the RMS is printed too, it moves with missed deadlines
+    # (at a load of 7 on this 2-core VM, with 21 in the undisturbed run, the two differed by 20 % in y)
     np.testing.assert_allclose(flooded["max_abs_after"], calm["max_abs_after"], rtol=0.10)
     assert calm["loop"]["plant_rejected_foreign"] == 0
     assert loop["plant_rejected_foreign"] > 10_000 and loop["plant_rejected_bad"] > 10_000

@@ -418,13 +418,13 @@ class LoopbackRobot:
             self._sock.send(tx.buf)  # type: ignore[union-attr]
 
     def stop(self) -> None:
-        """Send the stop flag (three times, each its own number: UDP may drop one) and close the socket; never
-        raises."""
+        """Send the stop flag (three times, each its own number: UDP may drop one; not without a session) and close
+        the socket; never raises."""
         sock = self._sock
         if sock is None:
             return
         self.tx.tau[:] = 0.0
-        for _ in range(3):
+        for _ in range(3 if self.nonce else 0):  # no session (never welcomed): nothing to end
             self._number += 1
             with contextlib.suppress(OSError):
                 sock.send(self.tx.pack(FLAG_STOP, self.state.seq, self._number, _now(), self._echo, self.nonce))
