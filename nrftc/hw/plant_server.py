@@ -4,7 +4,7 @@ The plant behaves like a real arm's controller box. It owns the clock: every ``c
 command that answered its previous state (or holds the last torque when that command is late or lost),
 moves the physics one control period (the backend the config's ``plant.engine`` names, with the
 realistic-plant effects: sensing, actuation chain, friction, payload, pushes), and sends the new state.
-With no command for ``watchdog`` (default 50 ms) it applies zero torque plus damping ``-d v`` and says so in
+With no accepted command for ``watchdog`` (default 50 ms) it applies zero torque plus damping ``-d v`` and says so in
 the state's status. The protocol is :mod:`nrftc.hw.wire`'s (``docs/hardware.md``): one session at a time,
 driven only by the hello's sender with the session's nonce; every other datagram is rejected, counted by kind
 (the last-session line, the states' counts) and logged (the first :data:`LOG_FIRST` of each kind per session).
@@ -60,7 +60,7 @@ class FaultSettings:
         drop: probability [-] in [0, 1) that a datagram (state out, command in) is dropped.
         delay_ms: delay [ms] >= 0 of every state sent.
         seed: the injector's seed.
-        watchdog: time [s] without a command after which the plant applies zero torque plus damping.
+        watchdog: time [s] without an accepted command after which the plant applies zero torque plus damping.
         damping: the watchdog's damping d [N m s/rad].
         idle: time [s] without an accepted command after which the session ends (the plant waits for a new hello).
     """
@@ -159,7 +159,8 @@ class PlantServer:
                 n, peer = self.sock.recvfrom_into(self.rx)
                 if n == HELLO.size and self.rx[:4] == MAGIC_HELLO:
                     _, version, _, nq, nv, m = HELLO.unpack_from(self.rx)
-                    if version != VERSION:  # the 20 bytes every version's welcome starts with: the client says
+                    if version != VERSION:  # the 20 bytes every version's welcome starts with: the client can
+                        # name both versions (version 1's reads them as its whole welcome)
                         self._send(HELLO.pack(MAGIC_WELCOME, VERSION, 0, self.nq, self.nv, self.m), peer)
                     elif (nq, nv, m) != (self.nq, self.nv, self.m):  # the plant's sizes; no session
                         self._send(WELCOME.pack(MAGIC_WELCOME, VERSION, 0, self.nq, self.nv, self.m, 0), peer)
