@@ -61,11 +61,14 @@ class LyingArm:
         self.tau_at, self.v_at = tau_at or {}, v_at or {}
         self.k = 0
         self.written: list[np.ndarray] = []
+        self.qs: list[np.ndarray] = []  # the q of every state reported, by read index
+        self.newest_q: list[np.ndarray] = []
         self.stopped = 0
 
     def _state(self) -> State:
         tau = np.array(self.tau_at.get(self.k, self.tau), float)
         v = np.array(self.v_at.get(self.k, self.v), float)
+        self.qs.append(self.q.copy())
         return State(self.k * self.period, self.q.copy(), v, tau, STATUS_OK, self.k, np.zeros(0), time.monotonic_ns())
 
     def connect(self) -> State:
@@ -73,6 +76,7 @@ class LyingArm:
 
     def write(self, tau: np.ndarray) -> None:
         self.written.append(np.array(tau, float))
+        self.newest_q.append(self.qs[-1])  # the q of the newest state the loop had when it wrote this
         self.tau = np.array(tau, float)
 
     def read(self) -> State:
@@ -168,9 +172,9 @@ def test_safe_stop_with_nan_velocity_sends_only_finite_commands(paper):
     res, written, _ = run(paper, arm, 1000.0)
     assert np.isfinite(written).all(), f"{int((~np.isfinite(written)).any(axis=1).sum())} non-finite commands"
     assert res.status == "stopped" and "velocity v is not finite" in res.reason, res.reason
-    # with v unknown, the stop ramps the last command down to zero within the rate limit
+    # with v unknown, the stop ramps the last command to the hold (G at the stop's q) within the rate limit
     assert_rate_limited(written, written[0])
-    assert written[-1].tolist() == [0.0, 0.0]
+    assert written[-1].tolist() == np.clip(gravity(paper[0], arm.newest_q[res.rows]), -1000.0, 1000.0).tolist()
 
 
 def test_safe_stop_respects_the_rate_limit(paper):
@@ -181,7 +185,9 @@ def test_safe_stop_respects_the_rate_limit(paper):
     assert (res.status, res.rows) == ("ok", 300)
     assert np.abs(written[res.rows - 1]).max() > 10 * STEP  # the law holds the arm up: tens of N m at the end
     assert_rate_limited(written, np.clip(gravity(exp, exp.q0), -1000.0, 1000.0))
-    assert written[-1].tolist() == [0.0, 0.0]  # the stop ends at zero torque, reached within the rate limit
+    # the stop ends at the hold, G at the q where it began (not zero torque: the arm is held, not dropped),
+    # reached within the rate limit
+    assert written[-1].tolist() == np.clip(gravity(exp, arm.newest_q[res.rows]), -1000.0, 1000.0).tolist()
 
 
 NAN_ARM = '''

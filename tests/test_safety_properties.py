@@ -178,7 +178,17 @@ def sequence(seed: int) -> None:
         k_out += 1
     # the safe stop from here: each step's velocity new (finite, NaN, huge), the same, or gone (None)
     steps = int(rng.integers(1, 11))
-    most = f.stop_length(steps)
+    # the hold (the loop's: the model's gravity torque at the newest good q): none, within the clamp or beyond it,
+    # or not finite (then zero); on an unlimited joint within 100 steps of zero (the test keeps the stops short)
+    hold: np.ndarray | None = None
+    if rng.random() >= 0.2:
+        near = 100 * step if math.isfinite(step) else 1e3
+        with np.errstate(over="ignore", invalid="ignore"):  # inf x 0 and huge x huge: not finite, as meant
+            hold = adversarial(rng, (nv,), 1.0, 0.2) * np.where(np.isfinite(effort), effort, near)
+        hold = np.where(np.isfinite(effort) | ~np.isfinite(hold), hold, np.clip(hold, -near, near))
+    clamp = np.minimum(f.effort, TORQUE_CEILING)
+    held = np.clip(hold, -clamp, clamp) if hold is not None and np.isfinite(hold).all() else np.zeros(nv)
+    most = f.stop_length(steps, hold)
     assert most <= 400, f"seed {seed}: a stop of {most} steps (the test keeps them short)"
     stop_v = adversarial(rng, (most, nv), 10.0, 0.1)
     kind = rng.random(most)
@@ -188,13 +198,13 @@ def sequence(seed: int) -> None:
             last_v = None  # the state is gone
         elif kind[i] < 0.5 or last_v is None:
             last_v = stop_v[i]
-        done = f.stop_torque(last_v, i, steps, out)
+        done = f.stop_torque(last_v, i, steps, out, hold)
         cmds[k_out] = out
         k_out += 1
         if done:
             break
-    assert done, f"seed {seed}: the stop did not reach zero within its {most} steps"
-    assert not np.count_nonzero(out)
+    assert done, f"seed {seed}: the stop did not reach its hold within its {most} steps"
+    assert np.array_equal(out, held), f"seed {seed}: the stop ended at {out}, not the clamped hold {held}"
     assert_invariants(cmds[:k_out], start, f, f"seed {seed}")
 
 
@@ -248,6 +258,7 @@ class ScriptedRobot:
         self.script, self.silent_at, self.interrupt_at, self.stop_v = script, silent_at, interrupt_at, stop_v
         self.reads = 0
         self.written: list[np.ndarray] = []
+        self.newest: list[State] = []
         self.stopped = 0
         self.interrupted = False
 
@@ -257,7 +268,8 @@ class ScriptedRobot:
                      np.array(c["f"]), time.monotonic_ns())  # fmt: skip
 
     def connect(self) -> State:
-        return self._state(0)
+        self.last = self._state(0)
+        return self.last
 
     def read(self) -> State:
         self.reads += 1
@@ -266,10 +278,12 @@ class ScriptedRobot:
             raise KeyboardInterrupt
         if self.silent_at is not None and self.reads >= self.silent_at:
             raise RobotSilent(0.01, "no state")
-        return self._state(self.reads)
+        self.last = self._state(self.reads)  # the newest state the loop has
+        return self.last
 
     def write(self, tau: np.ndarray) -> None:
         self.written.append(np.array(tau, dtype=float))
+        self.newest.append(self.last)  # the newest state the loop had when it wrote this
 
     def stop(self) -> None:
         self.stopped += 1
@@ -342,7 +356,12 @@ def test_the_loop_holds_the_invariants_on_every_command_it_writes(script, effort
     assert len(cmds) > 0
     assert_invariants(cmds, start, safety, "the loop")
     if not (robot.interrupted and res.interrupt is None):  # a signal during the stop cuts it short: stop()
-        assert cmds[-1].tolist() == [0.0, 0.0]  # else the stop ran to zero torque
+        # else the stop ran to its hold: G (the scripted gravity) at the newest state's q when the stop began,
+        # if that q is finite and inside the limits and G finite, clamped; else zero
+        q_stop = robot.newest[res.rows].q
+        good = bool(np.isfinite(q_stop).all() and (np.abs(q_stop) <= 1.0).all() and np.isfinite(g_arr).all())
+        held = np.clip(g_arr, -clamp, clamp) if good else np.zeros(NV)
+        assert cmds[-1].tolist() == held.tolist(), (cmds[-1], held)
     # a state the oracle refuses among the cycles that ran stops the run, with a reason
     refused = oracle_bad(safety, *([c[key] for c in measured] for key in ("q", "v", "tau", "f")), lim)
     first = int(np.argmax(refused)) if refused.any() else n

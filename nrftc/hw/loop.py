@@ -16,8 +16,9 @@ safety filter as its guard and a real-time monitor, then a safe stop.
                   safety.torque(tau, out)         NaN guard, low-pass, rate limit, the clamp last
                   robot.write(out)
                   the log row                     the Recorder's (the same rows as a simulation's)
-    then:         the safe stop: the target -D v ramped to zero over stop_time (zero when v is not finite or the
-                  robot went silent) through the same rate limit and clamp until the command is zero, robot.stop()
+    then:         the safe stop: the target hold - D v, the damping ramped to zero over stop_time (hold alone
+                  when v is not finite or the robot went silent; hold: G(q) at the newest good q, else zero)
+                  through the same rate limit and clamp until the command is the hold, robot.stop()
 
 Whatever ends the loop (the last cycle, a guard, a silent robot, an exception of the law, N consecutive
 missed deadlines, SIGINT or SIGTERM) goes through the safe stop; nothing escapes the loop with the motors
@@ -205,12 +206,13 @@ class LoopRunner:
         loop.monitor = self._monitor = _RealTime(self.robot, self.stats, self.settings, len(self.ref.xd), state)
         return loop.run(state, self.n)
 
-    def initial_torque(self, state: State) -> np.ndarray:
-        """The safety filter's initial state (nv,) [N m] for the first ``state`` (see the class docstring): the
-        controller model's gravity torque at its q, or zero."""
+    def initial_torque(self, state: State | None) -> np.ndarray:
+        """The torque (nv,) [N m] that holds the arm at ``state``, computed, never reported: the controller model's
+        gravity torque at its q when q is finite and inside the position limits, else (or with no state) zero.
+        The safety filter's initial state (the first state) and the safe stop's hold (the newest)."""
         zero = np.zeros(self.robot.nv)
         gravity = getattr(getattr(self.controller, "robot", None), "gravity_torque", None)
-        if gravity is None:
+        if gravity is None or state is None:
             return zero
         safety, q = self.safety, np.asarray(state.q, dtype=float)
         if q.shape != (safety.nq,) or not np.isfinite(q).all():
@@ -226,20 +228,24 @@ class LoopRunner:
     def _safe_stop(self, gone: bool = False) -> None:
         """The safe stop, then ``robot.stop()``; never raises.
 
-        Each step's command is :meth:`~nrftc.hw.safety.SafetyFilter.stop_torque`: the target ``-D v`` from the
-        newest state, ramped to zero over ``stop_time``, or zero when v is not finite or the state is ``gone``
-        (the robot went silent: no more reads, the host paces), through the rate limit and the clamp from the
-        last command that left, until the command is zero (at most ``max |tau| / rate`` after the ramp).
+        Each step's command is :meth:`~nrftc.hw.safety.SafetyFilter.stop_torque`: the target ``hold - D v`` from
+        the newest state, its damping ramped to zero over ``stop_time`` (no damping when v is not finite or the
+        state is ``gone``: the robot went silent, no more reads, the host paces), through the rate limit and the
+        clamp from the last command that left, until the command is the hold (at most ``max |tau - hold| / rate``
+        after the ramp). ``hold`` is :meth:`initial_torque` of the newest state when the stop begins: the model's
+        gravity torque at its q (zero if that q is not finite or outside the limits), so the arm is held, not
+        dropped, until ``robot.stop()`` hands it to the robot's own brakes or controller.
         """
         robot, safety = self.robot, self.safety
         steps = max(1, round(safety.limits.stop_time / robot.period))
-        most = safety.stop_length(steps)  # the loop ends on the filter's "done"; this bounds it
         tau = self._tau
         try:
-            state = None if gone else self._loop.state
-            v = None if state is None else state.v
+            state = self._loop.state
+            hold = self.initial_torque(state)
+            most = safety.stop_length(steps, hold)  # the loop ends on the filter's "done"; this bounds it
+            v = None if gone or state is None else state.v
             for i in range(most):
-                done = safety.stop_torque(v, i, steps, tau)
+                done = safety.stop_torque(v, i, steps, tau, hold)
                 robot.write(tau)
                 if done:
                     break
@@ -248,7 +254,7 @@ class LoopRunner:
                 if not gone:
                     try:
                         v = robot.read().v
-                    except Exception:  # silent, or a broken sample: the state is gone, ramp down to zero
+                    except Exception:  # silent, or a broken sample: the state is gone, ramp down to the hold
                         gone, v = True, None
         except BaseException:  # a failed write, a second signal: go straight to stop()
             pass

@@ -36,9 +36,14 @@ otherwise seed the rate limit): :class:`~nrftc.hw.loop.LoopRunner` passes the co
 at the first measured q (when that q is finite and inside the position limits), else zero.
 
 A violation returns a reason (a one-line string); the loop then performs the safe stop
-(:meth:`SafetyFilter.stop_torque`): the target ``-D v`` ramped to zero over ``stop_time`` when v is finite,
-zero when it is not (or the state is gone), through the same rate limit and clamp (not the low-pass: the ramp
-is smooth already and must reach zero exactly), until the command that leaves is zero; then ``stop()``.
+(:meth:`SafetyFilter.stop_torque`): the target ``hold - D v``, its damping ramped to zero over ``stop_time`` (no
+damping when v is not finite or the state is gone), through the same rate limit and clamp (not the low-pass:
+the ramp is smooth already and must reach its end exactly), until the command that leaves is the clamped
+``hold``; then ``stop()``. ``hold`` is a torque nrftc computed: the loop passes the model's gravity torque at the
+newest measured q when that q is finite and inside the position limits, else zero. (nrftc's torques are full
+joint torques, gravity included: a stop that ramped to zero would let the arm fall for ``stop_time`` before the
+robot's own brakes or controller take over; with the hold, the UR and Franka adapters, which take the model's or
+the robot's gravity off every command, send zero at the end of the stop: their own gravity compensation holds.)
 """
 
 from __future__ import annotations
@@ -188,6 +193,7 @@ class SafetyFilter:
         self._lo, self._hi = np.zeros(nv), np.zeros(nv)
         self._y, self._target = np.zeros(nv), np.zeros(nv)
         self._okt = np.zeros(nv, dtype=bool)
+        self._hold = np.zeros(nv)  # the safe stop's hold, clamped
         self.saturated = False
 
     def reset(self, tau0: np.ndarray | None = None) -> None:
@@ -320,35 +326,48 @@ class SafetyFilter:
         self.saturated = bool(np.count_nonzero(self._okt))
         prev[:] = out
 
-    def stop_length(self, n: int) -> int:
-        """The most steps a safe stop with a ramp of n steps can take from the command that left last: the ramp's
-        n, then the rate limit's from the largest command the ramp can reach (``max |prev| + n * step``) down to
-        zero, and two to spare (rounding). :meth:`stop_torque` says "done" by then (a bound for the caller's loop).
-        """
-        return 2 * n + 2 + math.ceil(float(np.abs(self.prev).max(initial=0.0)) / self.step)
+    def stop_length(self, n: int, hold: np.ndarray | None = None) -> int:
+        """The most steps a safe stop with a ramp of n steps towards ``hold`` (nv,) [N m] (None: zero) can take from
+        the command that left last: the ramp's n, then the rate limit's from the farthest command the ramp can
+        reach (``max |prev - hold| + n * step``) to the hold (zero when it is not finite or of another shape, as
+        in :meth:`stop_torque`), and two to spare (rounding). :meth:`stop_torque`
+        says "done" by then (a bound for the caller's loop)."""
+        far = np.abs(self.prev)
+        if hold is not None and hold.shape == self.prev.shape and bool(np.isfinite(hold).all()):
+            far = np.abs(self.prev - np.clip(hold, -self.clamp, self.clamp))
+        return 2 * n + 2 + math.ceil(float(far.max(initial=0.0)) / self.step)
 
-    def stop_torque(self, v: np.ndarray | None, i: int, n: int, out: np.ndarray) -> bool:
+    def stop_torque(
+        self, v: np.ndarray | None, i: int, n: int, out: np.ndarray, hold: np.ndarray | None = None
+    ) -> bool:
         """The safe stop's command at its step i (0, 1, ...) of a ramp of n steps into ``out`` (nv,) [N m].
 
-        The target is ``-D v (1 - i/n)`` (zero from step n on) when v (nv,) [rad/s] is finite, else (v not
-        finite, of another shape, or None: the state is gone) zero; the command is the target through the same rate
-        limit and clamp as every command, from the last command that left (not the low-pass).
+        The target is ``hold - D v (1 - i/n)`` (``hold`` alone from step n on) when v (nv,) [rad/s] is finite, else
+        (v not finite, of another shape, or None: the state is gone) ``hold``; ``hold`` (nv,) [N m] is the torque
+        that holds the arm (the loop's: the model's gravity torque at the newest good q), zero when None, not
+        finite or of another shape. The command is the target through the same rate limit and clamp as every
+        command, from the last command that left (not the low-pass).
 
         Returns:
-            True when the stop is done: the ramp is over (i >= n) and the command is zero.
+            True when the stop is done: the ramp is over (i >= n) and the command is the clamped hold.
         """
-        target, ok = self._target, self._okt
+        target, ok, base = self._target, self._okt, self._hold
+        if hold is None or hold.shape != base.shape or np.count_nonzero(np.isfinite(hold, out=ok)) < len(hold):
+            base[:] = 0.0
+        else:
+            np.clip(hold, -self.clamp, self.clamp, out=base)
         scale = -self.limits.damping * max(0.0, 1.0 - i / max(n, 1))
         if v is None or scale == 0.0 or v.shape != target.shape or np.count_nonzero(np.isfinite(v, out=ok)) < len(v):
-            target[:] = 0.0
-        else:  # -D v (1 - i/n), v first cut where the product would pass twice the ceiling (the clamp's result is
-            # the same, and the product cannot overflow)
+            target[:] = base
+        else:  # hold - D v (1 - i/n), v first cut where the product would pass twice the ceiling (the clamp's result
+            # is the same, and the product cannot overflow)
             cut = 2.0 * TORQUE_CEILING / abs(scale)
             np.minimum(v, cut, out=target)
             np.maximum(target, -cut, out=target)
             target *= scale
+            target += base
         self._limit(target, out)
-        return i >= n and not np.count_nonzero(out)
+        return i >= n and not np.count_nonzero(np.not_equal(out, base, out=ok))
 
 
 __all__ = ["TORQUE_CEILING", "SafetyFilter", "SafetyLimits"]
