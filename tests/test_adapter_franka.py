@@ -272,8 +272,8 @@ def test_a_state_that_reports_a_stop_ends_the_run(franka, exp, mode, errors, nee
 @pytest.mark.parametrize(
     ("field", "value", "needle"),
     [("q", [0.0] * 6, "q gave [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]: 6 values, expected 7"),
-     ("dq", [0.0] * 6 + [float("nan")], "dq is not finite for joint 7"),
-     ("gravity", [float("inf")] + [0.0] * 6, "Model.gravity is not finite for joint 1")],
+     ("dq", [0.0] * 6 + [float("nan")], "dq gave a non-finite value for joint 7"),
+     ("gravity", [float("inf")] + [0.0] * 6, "Model.gravity gave a non-finite value for joint 1")],
 )  # fmt: skip
 def test_what_libfranka_returns_is_checked_for_size_and_finiteness(franka, exp, field, value, needle):
     robot = _robot(exp)

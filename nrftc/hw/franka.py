@@ -56,6 +56,7 @@ import numpy as np
 
 from ..core.exceptions import ConfigError
 from ..simulation.port import STATUS_OK, STATUS_STOPPED, State
+from .vendor import joint_array, one_line
 
 #: the arm's joints (Franka's order) by the names franka_description gives them, for each arm id
 FRANKA_ARMS = ("panda", "fer", "fr3", "fp3")
@@ -66,15 +67,11 @@ INSTALL = 'pip install "nrftc[franka]" (pylibfranka >= 0.21.3, matching the robo
 #: robot modes in which the arm is not under our torque control
 _STOPPED_MODES = ("Reflex", "UserStopped", "AutomaticErrorRecovery")
 _NV = 7
+_JOINTS = tuple(f"joint {i}" for i in range(1, _NV + 1))  # Franka's, in its order (for messages)
 
 
 class FrankaError(RuntimeError):
     """The Franka adapter's one-line report: the arm or libfranka refused, stopped or sent something unusable."""
-
-
-def one_line(err: BaseException) -> str:
-    """The text of a vendor's exception on one line (its own line breaks and runs of blanks as one blank)."""
-    return " ".join(str(err).split()) or type(err).__name__
 
 
 def import_pylibfranka() -> Any:
@@ -241,21 +238,6 @@ class FrankaRobot:
 
     # ------------------------------------------------------------------ helpers
 
-    def _checked(self, name: str, values: Any) -> np.ndarray:
-        """libfranka's ``values`` (7,) in Franka's order as floats, or a one-line :class:`FrankaError`."""
-        try:
-            arr = np.asarray(values, dtype=float).ravel()
-        except (TypeError, ValueError):
-            raise FrankaError(f"libfranka's {name} gave {values!r}, not {self.nv} numbers") from None
-        if arr.shape != (_NV,):
-            raise FrankaError(
-                f"libfranka's {name} gave {values!r:.200}: {arr.size} values, expected {_NV} (Franka's joints)"
-            )
-        if not np.isfinite(arr).all():
-            j = int(np.argmax(~np.isfinite(arr)))
-            raise FrankaError(f"libfranka's {name} is not finite for joint {j + 1}: {arr.tolist()!r}")
-        return arr
-
     def _fill(self, state: Any) -> None:
         """The port's state from a libfranka RobotState: validated, mapped to the model's order; the gravity."""
         errors = state.current_errors
@@ -265,7 +247,9 @@ class FrankaRobot:
             what = f"errors {one_line(errors)}" if errors else f"robot mode {mode}"
             raise FrankaError(f"the Franka stopped: it reports {what} (after t = {self._state.t:.3f} s)")
         got = [("q", state.q), ("dq", state.dq), ("tau_J", state.tau_J), ("Model.gravity", self._model.gravity(state))]
-        checked = [self._checked(name, values) for name, values in got]  # all valid before the state changes
+        checked = [
+            joint_array(values, f"libfranka's {name}", _JOINTS, FrankaError) for name, values in got
+        ]  # all valid before the state changes
         for out, values in zip((self._q, self._v, self._tau, self._g), checked):
             out[self.order] = values
         rate = float(state.control_command_success_rate)
@@ -279,4 +263,4 @@ class FrankaRobot:
         st.received_ns = time.monotonic_ns()
 
 
-__all__ = ["FRANKA_ARMS", "FRANKA_PERIOD", "INSTALL", "FrankaError", "FrankaRobot", "import_pylibfranka", "one_line"]
+__all__ = ["FRANKA_ARMS", "FRANKA_PERIOD", "INSTALL", "FrankaError", "FrankaRobot", "import_pylibfranka"]

@@ -61,6 +61,7 @@ import numpy as np
 
 from ..core.exceptions import ConfigError
 from ..simulation.port import STATUS_OK, STATUS_STOPPED, State
+from .vendor import joint_array, one_line
 
 #: the joint names of ur_description (UR's order: base, shoulder, elbow, wrist 1, 2, 3)
 UR_JOINTS = (
@@ -93,11 +94,6 @@ _VERSION = re.compile(r"(\d+)\.(\d+)(?:\.(\d+))?")
 
 class URError(RuntimeError):
     """The UR adapter's one-line report: the arm or its controller refused, stopped or sent something unusable."""
-
-
-def one_line(err: BaseException) -> str:
-    """The text of a vendor's exception on one line (its own line breaks and runs of blanks as one blank)."""
-    return " ".join(str(err).split()) or type(err).__name__
 
 
 def import_ur_rtde() -> tuple[Any, Any, Any]:
@@ -327,26 +323,12 @@ class URRobot:
             self._state.status = STATUS_STOPPED
             raise URError(f"the UR arm stopped: {why} at t = {self._state.t:.3f} s")
 
-    def _checked(self, name: str, values: Any) -> np.ndarray:
-        """ur_rtde's ``values`` (6,) in UR's order as floats, or a one-line :class:`URError`."""
-        try:
-            arr = np.asarray(values, dtype=float).ravel()
-        except (TypeError, ValueError):
-            raise URError(f"ur_rtde's {name}() gave {values!r}, not {self.nv} numbers") from None
-        if arr.shape != (self.nv,):
-            raise URError(
-                f"ur_rtde's {name}() gave {values!r:.200}: {arr.size} values, expected {self.nv} (UR's joints)"
-            )
-        if not np.isfinite(arr).all():
-            j = int(np.argmax(~np.isfinite(arr)))
-            raise URError(f"ur_rtde's {name}() gave a non-finite value for {UR_JOINTS[j]}: {arr.tolist()!r}")
-        return arr
-
     def _sample(self, ts: float) -> None:
         """q, v, the measured torque and the gravity torque from the receive interface's newest sample."""
         r = self._r
         q, v, tau = (
-            self._checked(name, getattr(r, name)()) for name in ("getActualQ", "getActualQd", "getTargetMoment")
+            joint_array(getattr(r, name)(), f"ur_rtde's {name}()", UR_JOINTS, URError)
+            for name in ("getActualQ", "getActualQd", "getTargetMoment")
         )
         q_model = np.empty(self.nq)
         q_model[self.order] = q
@@ -363,4 +345,4 @@ class URRobot:
 
 
 __all__ = ["CONTROLLER_PERIOD", "INSTALL", "MIN_POLYSCOPE", "UR_JOINTS", "URError", "URRobot", "import_ur_rtde",
-           "one_line", "polyscope_version"]  # fmt: skip
+           "polyscope_version"]  # fmt: skip
