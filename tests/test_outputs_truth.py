@@ -307,6 +307,19 @@ def test_the_control_benchmark_runs_without_the_perf_floor():
     assert r.returncode == 1 and "no perf floor there" in r.stderr
 
 
+def test_the_cxx_floor_columns_are_skipped_with_one_line_without_its_folder(tmp_path):
+    """tools/_benchlib.CxxFloor: no perf floor folder says nothing more; a floor without cxx/ one note."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_benchlib_t", ROOT / "tools" / "_benchlib.py")
+    assert spec is not None and spec.loader is not None
+    bl = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bl)
+    assert bl.CxxFloor.find(None) == (None, None)
+    cxx, note = bl.CxxFloor.find(tmp_path)
+    assert cxx is None and note.startswith("note: no C++ floor") and "\n" not in note
+
+
 def test_a_task_mixing_m_and_rad_has_a_unit_column(tmp_path):
     res = run_experiment(
         ROOT / "configs" / "ur5_circle_pose.yaml", tmp_path / "r", overrides=["sim.T=0.05"], html=False, figures=False

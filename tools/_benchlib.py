@@ -132,12 +132,15 @@ class CxxFloor:
 
     @classmethod
     def find(cls, folder: Path | None) -> tuple[CxxFloor | None, str | None]:
-        """The built C++ floor of the perf floor's ``folder``, or None and the one line saying why not."""
+        """The built C++ floor of the perf floor's ``folder``, or None and the one line saying why not (None too
+        when there is no perf floor folder at all: :func:`floor_note` has said so)."""
         import shutil
         import subprocess
 
-        script = folder / "cxx" / "run.sh" if folder is not None else None
-        if script is None or not script.is_file():
+        if folder is None:
+            return None, None
+        script = folder / "cxx" / "run.sh"
+        if not script.is_file():
             return None, "note: no C++ floor (the perf floor's cxx/run.sh): its columns are skipped"
         if shutil.which("g++") is None or shutil.which("bash") is None:
             return None, "note: the C++ floor needs g++ and bash to build: its columns are skipped"
