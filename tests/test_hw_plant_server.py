@@ -397,9 +397,15 @@ def test_a_flood_of_forged_commands_does_not_change_the_tracking(tmp_path):
     print(f"forged datagrams sent {sent} (the forger's whole life), counted in the run's loop section {forged} "
           f"({loop['plant_rejected_foreign']} foreign, {loop['plant_rejected_bad']} bad)")  # fmt: skip
     print(f"missed deadlines calm {calm['loop']['missed_deadlines']}, flooded {loop['missed_deadlines']}")
-    # the tracking error: max |e| after the first second; the RMS is printed too, it moves with missed deadlines
-    # (at a load of 7 on this 2-core VM, with 21 in the undisturbed run, the two differed by 20 % in y)
-    np.testing.assert_allclose(flooded["max_abs_after"], calm["max_abs_after"], rtol=0.10)
+    # the tracking error: max |e| after the first second, the run's (the largest axis) within 10 %, and each axis
+    # within 10 % or a micron. The RMS is printed too; it moves with missed deadlines (at a load of 7 on this
+    # 2-core VM, with 21 in the undisturbed run, the two differed by 20 % in y). Below a micron one late command
+    # (the flooding process takes CPU from the plant and the loop on 2 cores) moves an axis's max |e| by 10-20 %:
+    # measured on a quiet machine over 6 runs, y calm 5.7e-7 to 6.7e-7 m (undisturbed runs differ as much), y
+    # flooded 6.1e-7 to 7.8e-7 m, x 6.83e-4 m both ways within 1 %. A forged command applied even once moves the
+    # error by millimetres (0.137 m before the session nonce).
+    assert max(flooded["max_abs_after"]) == pytest.approx(max(calm["max_abs_after"]), rel=0.10)
+    np.testing.assert_allclose(flooded["max_abs_after"], calm["max_abs_after"], rtol=0.10, atol=1e-6)
     assert calm["loop"]["plant_rejected_foreign"] == 0
     assert loop["plant_rejected_foreign"] > 10_000 and loop["plant_rejected_bad"] > 10_000
     assert "commands from other senders" in err  # the plant's last-session line
