@@ -393,10 +393,10 @@ def serve_plant(exp: Experiment, host: str, port: int, faults: FaultSettings, re
               "plant", file=sys.stderr, flush=True)  # fmt: skip
     if realtime:
         print(f"nrftc serve-plant: {set_realtime()}", file=sys.stderr, flush=True)
-    print(f"nrftc serve-plant: listening on {server.host}:{server.port}", flush=True)
     from ..core.exceptions import Terminated
 
-    try:
+    try:  # a stop signal right after the address line (a parent that read it stops us at once) is a stop too
+        print(f"nrftc serve-plant: listening on {server.host}:{server.port}", flush=True)
         server.serve(sessions)
     except (KeyboardInterrupt, Terminated) as err:  # the way to stop a server: not an error
         print(f"nrftc serve-plant: stopped ({getattr(err, 'name', 'SIGINT')})", file=sys.stderr, flush=True)
