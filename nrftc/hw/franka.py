@@ -56,7 +56,7 @@ import numpy as np
 
 from ..core.exceptions import ConfigError
 from ..simulation.port import STATUS_OK, STATUS_STOPPED, State
-from .vendor import joint_array, one_line
+from .vendor import checked_command, joint_array, one_line
 
 #: the arm's joints (Franka's order) by the names franka_description gives them, for each arm id
 FRANKA_ARMS = ("panda", "fer", "fr3", "fp3")
@@ -193,14 +193,7 @@ class FrankaRobot:
         Raises:
             FrankaError: tau is not finite or above the effort limits (nothing sent), or libfranka refused it.
         """
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != (_NV,):
-            raise FrankaError(f"refused the torque command {tau.tolist()!r}: {tau.size} values, expected {_NV}")
-        bad = ~np.isfinite(tau) | (np.abs(tau) > self.effort * (1 + 1e-12))
-        if bad.any():
-            j = int(np.argmax(bad))
-            raise FrankaError(f"refused the torque command {tau.tolist()!r} before it reached the arm: joint "
-                          f"{self.names[j]} not finite or above its limit {self.effort[j]:g} N m")  # fmt: skip
+        tau = checked_command(tau, self.effort, self.names, FrankaError, "arm")
         command = self._franka.Torques((tau - self._g)[self.order].tolist())
         self._read_last = False
         try:

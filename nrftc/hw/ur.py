@@ -61,7 +61,7 @@ import numpy as np
 
 from ..core.exceptions import ConfigError
 from ..simulation.port import STATUS_OK, STATUS_STOPPED, State
-from .vendor import joint_array, one_line
+from .vendor import checked_command, joint_array, one_line
 
 #: the joint names of ur_description (UR's order: base, shoulder, elbow, wrist 1, 2, 3)
 UR_JOINTS = (
@@ -242,14 +242,7 @@ class URRobot:
         Raises:
             URError: tau is not finite or above the effort limits (nothing sent), or ur_rtde refused it.
         """
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.nv,):
-            raise URError(f"refused the torque command {tau.tolist()!r}: {tau.size} values, expected {self.nv}")
-        bad = ~np.isfinite(tau) | (np.abs(tau) > self.effort * (1 + 1e-12))
-        if bad.any():
-            j = int(np.argmax(bad))
-            raise URError(f"refused the torque command {tau.tolist()!r} before it reached the controller: joint "
-                          f"{self.names[j]} not finite or above its effort limit {self.effort[j]:g} N m")  # fmt: skip
+        tau = checked_command(tau, self.effort, self.names, URError, "controller")
         if not self._c.directTorque((tau - self._g)[self.order].tolist()):
             raise URError(f"ur_rtde's directTorque failed at t = {self._state.t:.3f} s (the control script stopped?)")
         self._c.kickWatchdog()

@@ -38,4 +38,27 @@ def joint_array(values: Any, what: str, joints: Sequence[str], error: type[Excep
     return arr
 
 
-__all__ = ["joint_array", "one_line"]
+def checked_command(
+    tau: Any, effort: np.ndarray, names: Sequence[str], error: type[Exception], receiver: str
+) -> np.ndarray:
+    """The loop's torque command tau as floats (len(names),) [N m], in the model's joint order, before a vendor sees it.
+
+    Args:
+        tau: the command; effort: the effort limits (n,) [N m]; names: the model's joint names, for the message;
+        error: the exception class to raise; receiver: what it would have reached (``controller``, ``arm``).
+
+    Raises:
+        error: another size, a value that is not finite or above its limit (nothing is sent).
+    """
+    tau = np.asarray(tau, dtype=float)
+    if tau.shape != (len(names),):
+        raise error(f"refused the torque command {tau.tolist()!r}: {tau.size} values, expected {len(names)}")
+    bad = ~np.isfinite(tau) | (np.abs(tau) > effort * (1 + 1e-12))
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise error(f"refused the torque command {tau.tolist()!r} before it reached the {receiver}: joint "
+                    f"{names[j]} not finite or above its effort limit {effort[j]:g} N m")  # fmt: skip
+    return tau
+
+
+__all__ = ["checked_command", "joint_array", "one_line"]
